@@ -1,0 +1,11 @@
+"""hepi: geometry-aware RL for manipulation of varying shapes and deformable objects.
+
+    env = hepi.make("rigid-sliding", num_envs=64, seed=0)
+    obs = env.reset()
+    obs, reward, done, info = env.step(action)
+"""
+
+from hepi.tasks.registry import list_tasks, make
+
+__all__ = ["make", "list_tasks"]
+__version__ = "0.1.0"

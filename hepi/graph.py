@@ -1,0 +1,123 @@
+"""The observation graph: one batched structure for every task.
+
+Every task returns a :class:`Graph` with three node sets:
+
+* ``obj``    - object nodes (keypoints, rope links, cloth particles near the hole),
+* ``act``    - actuator nodes (grippers, rods),
+* ``critic`` - the critic's node set (for most tasks obj and act together; all particles for cloth).
+
+Each :class:`NodeSet` holds raw env-frame positions for geometry, vector features, scalar
+features and a padding mask. Edges are given per type as neighbour indices or ``None``
+(complete bipartite / complete graph between the two sets, padded nodes excluded by masks).
+2D tasks carry ``z = 0`` in every position and vector.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+
+import torch
+from torch import Tensor
+
+EDGE_TYPES = ("obj->obj", "act->act", "obj->act")
+
+
+@dataclass
+class NodeSet:
+    """A batched set of nodes.
+
+    pos:    [B, N, 3] raw env-frame positions (m), used for geometry only.
+    vec:    [B, N, V, 3] vector features (rotate with the scene, translation invariant).
+    scalar: [B, N, S] scalar features (invariant), e.g. one-hot node type.
+    mask:   [B, N] bool, True for real nodes, False for padding.
+    """
+
+    pos: Tensor
+    vec: Tensor
+    scalar: Tensor
+    mask: Tensor
+
+    @property
+    def num_nodes(self) -> int:
+        return self.pos.shape[1]
+
+    def index(self, idx: Tensor | slice) -> NodeSet:
+        """Select samples along the batch dimension."""
+        return NodeSet(self.pos[idx], self.vec[idx], self.scalar[idx], self.mask[idx])
+
+
+@dataclass
+class Graph:
+    """The observation of a batch of environments.
+
+    edges["obj->obj"]: [B, N_obj, K] long, the K source object nodes of each object node
+        (kNN, self excluded; rows of padded nodes point at themselves), or None = complete.
+    edges["act->act"]: None (complete graph between actuators, self excluded).
+    edges["obj->act"]: None (every real object node to every actuator), or [B, N_act, K]
+        long indices of object nodes for local variants.
+    """
+
+    obj: NodeSet
+    act: NodeSet
+    critic: NodeSet
+    edges: dict[str, Tensor | None] = field(default_factory=dict)
+
+    @property
+    def batch_size(self) -> int:
+        return self.obj.pos.shape[0]
+
+    def to(self, device: torch.device | str) -> Graph:
+        return Graph(
+            obj=_nodes_to(self.obj, device),
+            act=_nodes_to(self.act, device),
+            critic=_nodes_to(self.critic, device),
+            edges={k: (None if v is None else v.to(device)) for k, v in self.edges.items()},
+        )
+
+    def index(self, idx: Tensor | slice) -> Graph:
+        """Select samples along the batch dimension (for minibatches)."""
+        return Graph(
+            obj=self.obj.index(idx),
+            act=self.act.index(idx),
+            critic=self.critic.index(idx),
+            edges={k: (None if v is None else v[idx]) for k, v in self.edges.items()},
+        )
+
+    def replace(self, **changes) -> Graph:
+        return replace(self, **changes)
+
+
+def _nodes_to(nodes: NodeSet, device: torch.device | str) -> NodeSet:
+    return NodeSet(*(getattr(nodes, f.name).to(device) for f in fields(NodeSet)))
+
+
+def stack_graphs(graphs: list[Graph]) -> Graph:
+    """Concatenate graphs along the batch dimension (e.g. rollout steps -> one buffer)."""
+    def cat_nodes(name: str) -> NodeSet:
+        sets = [getattr(g, name) for g in graphs]
+        return NodeSet(*(torch.cat([getattr(s, f.name) for s in sets]) for f in fields(NodeSet)))
+
+    edges = {}
+    for key, value in graphs[0].edges.items():
+        edges[key] = None if value is None else torch.cat([g.edges[key] for g in graphs])
+    return Graph(cat_nodes("obj"), cat_nodes("act"), cat_nodes("critic"), edges)
+
+
+def knn(pos: Tensor, mask: Tensor, k: int) -> Tensor:
+    """k nearest neighbours within each sample, self excluded, padded nodes never chosen.
+
+    pos: [B, N, 3], mask: [B, N] bool -> [B, N, k] long. Rows of padded nodes (and surplus
+    neighbours when a sample has fewer than k + 1 real nodes) point at the node itself.
+    """
+    B, N, _ = pos.shape
+    k_eff = min(k, N - 1)
+    dist = torch.cdist(pos, pos)  # [B, N, N]
+    invalid = ~mask[:, None, :] | torch.eye(N, dtype=torch.bool, device=pos.device)[None]
+    dist = dist.masked_fill(invalid, float("inf"))
+    d, idx = dist.topk(k_eff, dim=-1, largest=False)  # [B, N, k_eff]
+    self_idx = torch.arange(N, device=pos.device)[None, :, None].expand(B, N, k_eff)
+    bad = torch.isinf(d) | ~mask[:, :, None]
+    idx = torch.where(bad, self_idx, idx)
+    if k_eff < k:
+        idx = torch.cat([idx, self_idx[..., :1].expand(B, N, k - k_eff)], dim=-1)
+    return idx
