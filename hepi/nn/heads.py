@@ -1,0 +1,54 @@
+"""The Gaussian policy head: a diagonal Gaussian over the action with a state-dependent std."""
+
+from __future__ import annotations
+
+import math
+
+from torch import Tensor, nn
+from torch.distributions import Independent, Normal
+
+from hepi.graph import Graph
+from hepi.tasks.spec import TaskSpec
+
+INIT_STD = 1.0
+MIN_STD = 1e-5
+
+
+class ContextualStd(nn.Module):
+    """Per actuator and output vector, one std from the actuator's invariant latent.
+
+    latent [B, A, H] -> std [B, A, n_vec, dim] = softplus(W latent + offset) + MIN_STD, the same for
+    every component of a vector (isotropic, so a rotated scene gets the rotated distribution).
+    Initially W = 0, so the std starts at INIT_STD everywhere.
+    """
+
+    def __init__(self, hidden: int, n_vec: int, dim: int):
+        super().__init__()
+        self.dim = dim
+        self.linear = nn.Linear(hidden, n_vec)
+        nn.init.zeros_(self.linear.weight)
+        nn.init.zeros_(self.linear.bias)
+        self.offset = math.log(math.expm1(INIT_STD - MIN_STD))
+
+    def forward(self, latent: Tensor) -> Tensor:
+        std = nn.functional.softplus(self.linear(latent) + self.offset) + MIN_STD  # [B, A, n_vec]
+        return std[..., None].expand(*std.shape, self.dim)
+
+
+class GaussianPolicy(nn.Module):
+    """Base of every policy: ``mean_std(graph)`` -> (mean, std), both [B, *spec.action_shape].
+
+    ``policy(graph)`` returns Independent(Normal(mean, std), 3): ``.mean`` [B, A, n_vec, dim],
+    ``.variance`` the diagonal variances.
+    """
+
+    def __init__(self, spec: TaskSpec):
+        super().__init__()
+        self.spec = spec
+
+    def mean_std(self, graph: Graph) -> tuple[Tensor, Tensor]:
+        raise NotImplementedError
+
+    def forward(self, graph: Graph) -> Independent:
+        mean, std = self.mean_std(graph)
+        return Independent(Normal(mean, std), 3)

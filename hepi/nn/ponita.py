@@ -1,0 +1,240 @@
+"""PONITA building blocks: lifting onto position-orientation space and fibre-bundle convolutions.
+
+Features live on ``[B, N, O, C]``: batch, node, orientation (one per grid point), channel.
+Neighbourhoods are dense: each receiver has ``K`` sender slots (kNN indices, or all senders for a
+complete graph) with a validity mask, so every operation is a batched gather / broadcast / einsum.
+
+Maths (Bekkers et al. 2024): for a sender u, receiver v and orientation o,
+    a1 = (p_u - p_v) . o,   a2 = |(p_u - p_v) - a1 o| (3D) or the signed perpendicular part (2D),
+    fibre invariant o . o'.
+A degree-``d`` polynomial basis of the invariants is embedded by a small MLP; the separable
+convolution applies a depthwise spatial kernel per orientation, then a depthwise fibre kernel
+that mixes orientations (averaged over the grid).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+GRIDS = ("circle", "sphere", "hemisphere")
+GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
+
+
+def orientation_grid(kind: str, n: int) -> Tensor:
+    """``n`` unit orientations [n, 3].
+
+    circle: regular angles 2 pi i / n in the x-y plane (z = 0); sphere: Fibonacci lattice on S^2;
+    hemisphere: Fibonacci lattice on the upper hemisphere (z > 0).
+    """
+    if kind not in GRIDS:
+        raise ValueError(f"grid: unknown orientation grid {kind!r}; allowed: {', '.join(GRIDS)}")
+    if n < 1:
+        raise ValueError(f"ori_dim: must be a positive integer, got {n}")
+    i = torch.arange(n, dtype=torch.float64)
+    if kind == "circle":
+        angle = 2.0 * math.pi * i / n
+        grid = torch.stack([angle.cos(), angle.sin(), torch.zeros_like(angle)], dim=-1)
+    else:
+        z = 1.0 - (2.0 * i + 1.0) / n if kind == "sphere" else 1.0 - (i + 0.5) / n
+        r = (1.0 - z**2).clamp_min(0.0).sqrt()
+        phi = GOLDEN_ANGLE * i
+        grid = torch.stack([r * phi.cos(), r * phi.sin(), z], dim=-1)
+    return grid.float()
+
+
+def pair_invariants(rel: Tensor, grid: Tensor, dim: int) -> Tensor:
+    """Invariants of a relative position and each grid orientation.
+
+    rel: [..., 3] (p_sender - p_receiver), grid: [O, 3] -> [..., O, 2] holding
+    (a1, a2) = (rel . o, |rel - a1 o|) in 3D, or (rel . o, o x rel) (signed, z part) in 2D.
+    """
+    a1 = rel @ grid.T  # [..., O]
+    if dim == 2:
+        a2 = rel[..., None, 1] * grid[:, 0] - rel[..., None, 0] * grid[:, 1]
+    else:
+        a2 = (rel[..., None, :] - a1[..., None] * grid).norm(dim=-1)
+    return torch.stack([a1, a2], dim=-1)
+
+
+def fibre_invariants(grid: Tensor) -> Tensor:
+    """o . o' for every pair of grid orientations: [O, O, 1] (receiver orientation first)."""
+    return (grid @ grid.T)[..., None]
+
+
+def polynomial_features(x: Tensor, degree: int) -> Tensor:
+    """All monomials of the last axis up to ``degree``: [..., n] -> [..., n + n^2 + ... + n^degree]."""
+    feats, cur = [x], x
+    for _ in range(degree - 1):
+        cur = (cur[..., :, None] * x[..., None, :]).flatten(-2)
+        feats.append(cur)
+    return torch.cat(feats, dim=-1)
+
+
+class BasisEmbedding(nn.Module):
+    """Polynomial basis of invariants embedded by a 2-layer GELU MLP: [..., n] -> [..., basis_dim]."""
+
+    def __init__(self, num_invariants: int, degree: int, hidden: int, basis_dim: int):
+        super().__init__()
+        self.degree = degree
+        poly_dim = sum(num_invariants**d for d in range(1, degree + 1))
+        self.mlp = nn.Sequential(
+            nn.Linear(poly_dim, hidden), nn.GELU(), nn.Linear(hidden, basis_dim), nn.GELU()
+        )
+
+    def forward(self, invariants: Tensor) -> Tensor:
+        return self.mlp(polynomial_features(invariants, self.degree))
+
+
+@dataclass
+class Neighbours:
+    """A dense neighbourhood of ``Nd`` receivers with ``K`` sender slots each.
+
+    idx:   [B, Nd, K] long sender indices, or None = every sender is in every receiver's slots
+           (K = Ns, complete bipartite graph).
+    valid: [B, Nd, K] float 1/0, whether the slot is a real edge.
+    rel:   [B, Nd, K, 3] p_sender - p_receiver.
+    """
+
+    idx: Tensor | None
+    valid: Tensor
+    rel: Tensor
+
+    def gather(self, x: Tensor) -> Tensor:
+        """Sender features per slot: x [B, Ns, *F] -> [B, Nd, K, *F] (a broadcast view when complete)."""
+        if self.idx is None:
+            return x[:, None]
+        B, Nd, K = self.idx.shape
+        flat = self.idx.reshape(B, Nd * K)
+        out = x.gather(1, flat.view(B, Nd * K, *([1] * (x.dim() - 2))).expand(B, Nd * K, *x.shape[2:]))
+        return out.view(B, Nd, K, *x.shape[2:])
+
+
+def make_neighbours(pos_src: Tensor, mask_src: Tensor, pos_dst: Tensor, mask_dst: Tensor,
+                    idx: Tensor | None, self_offset: int | None = None) -> Neighbours:
+    """Neighbourhood from indices (or None = complete), excluding padded nodes and self edges.
+
+    pos_*: [B, N, 3], mask_*: [B, N] bool, idx: [B, Nd, K] long or None. ``self_offset``: when the
+    receivers are also senders, receiver i is sender ``i + self_offset`` and that slot is dropped.
+    """
+    B, Nd = mask_dst.shape
+    own = None if self_offset is None else torch.arange(Nd, device=mask_dst.device) + self_offset
+    if idx is None:
+        valid = mask_dst[:, :, None] & mask_src[:, None, :]
+        if own is not None:
+            valid = valid & (torch.arange(mask_src.shape[1], device=own.device)[None, :] != own[:, None])
+        rel = pos_src[:, None, :, :] - pos_dst[:, :, None, :]
+    else:
+        K = idx.shape[-1]
+        flat = idx.reshape(B, -1)
+        valid = mask_dst[:, :, None] & mask_src.gather(1, flat).view(B, Nd, K)
+        if own is not None:
+            valid = valid & (idx != own[None, :, None])
+        src_pos = pos_src.gather(1, flat[..., None].expand(B, flat.shape[1], 3)).view(B, Nd, K, 3)
+        rel = src_pos - pos_dst[:, :, None, :]
+    return Neighbours(idx, valid.to(pos_dst.dtype), rel)
+
+
+class Kernel(nn.Module):
+    """Spatial and fibre basis of one edge type: invariants -> basis, shared by all layers using it."""
+
+    def __init__(self, dim: int, degree: int, hidden: int, basis_dim: int):
+        super().__init__()
+        self.dim = dim
+        self.spatial = BasisEmbedding(2, degree, hidden, basis_dim)
+        self.fibre = BasisEmbedding(1, degree, hidden, basis_dim)
+
+    def forward(self, nbr: Neighbours, grid: Tensor) -> tuple[Tensor, Tensor]:
+        """-> spatial basis [B, Nd, K, O, D] (zero on invalid slots), fibre basis [O, O, D]."""
+        spatial = self.spatial(pair_invariants(nbr.rel, grid, self.dim)) * nbr.valid[..., None, None]
+        return spatial, self.fibre(fibre_invariants(grid))
+
+
+class FibreBundleConv(nn.Module):
+    """Separable depthwise convolution on position-orientation space.
+
+    out[v, o] = 1/O sum_o' Kf(o . o') * sum_u Ks(a(u, v, o')) * x[u, o'] + bias, channel-wise.
+    With ``heads`` > 0 the sum over senders is an attention-weighted sum (GAT-style: per receiver,
+    orientation and head, softmax over valid senders of LeakyReLU(q(x_v) + s(x_u) + e(basis))).
+    """
+
+    def __init__(self, channels: int, basis_dim: int, heads: int = 0):
+        super().__init__()
+        self.kernel = nn.Linear(basis_dim, channels, bias=False)
+        self.fibre_kernel = nn.Linear(basis_dim, channels, bias=False)
+        self.bias = nn.Parameter(torch.zeros(channels))
+        self.heads = heads
+        if heads:
+            if channels % heads:
+                raise ValueError(f"heads: {heads} must divide the hidden size {channels}")
+            self.att_dst = nn.Linear(channels, heads, bias=False)
+            self.att_src = nn.Linear(channels, heads, bias=False)
+            self.att_edge = nn.Linear(basis_dim, heads, bias=False)
+
+    def forward(self, x_src: Tensor, nbr: Neighbours, basis: Tensor, fibre_basis: Tensor,
+                x_dst: Tensor | None = None) -> Tensor:
+        """x_src [B, Ns, O, C], basis [B, Nd, K, O, D], fibre_basis [O, O, D] -> [B, Nd, O, C].
+
+        x_dst [B, Nd, O, C] is needed only for attention.
+        """
+        kernel = self.kernel(basis)  # [B, Nd, K, O, C]; zero on invalid slots
+        xs = nbr.gather(x_src)
+        if self.heads:
+            kernel = kernel * self._attention(xs, nbr, basis, x_dst)
+        msg = (kernel * xs).sum(dim=2)  # [B, Nd, O, C]
+        fibre = self.fibre_kernel(fibre_basis)  # [O, O, C]
+        return torch.einsum("bnoc,poc->bnpc", msg, fibre) / fibre.shape[1] + self.bias
+
+    def _attention(self, xs: Tensor, nbr: Neighbours, basis: Tensor, x_dst: Tensor) -> Tensor:
+        """Attention weights expanded to channels: [B, Nd, K, O, C]."""
+        logits = self.att_src(xs) + self.att_dst(x_dst)[:, :, None] + self.att_edge(basis)
+        logits = nn.functional.leaky_relu(logits, 0.2)  # [B, Nd, K, O, H]
+        valid = nbr.valid[..., None, None] > 0
+        logits = logits.masked_fill(~valid, float("-inf"))
+        alpha = torch.softmax(logits, dim=2).nan_to_num(0.0) * valid  # receivers with no sender -> 0
+        C = xs.shape[-1]
+        return alpha.repeat_interleave(C // self.heads, dim=-1)
+
+
+class ConvNeXtBlock(nn.Module):
+    """Fibre-bundle convolution, LayerNorm, widened GELU MLP: returns the update (no residual).
+
+    Callers add the residual once, as the HEPi update equations do.
+    """
+
+    def __init__(self, channels: int, basis_dim: int, widening: int, heads: int = 0):
+        super().__init__()
+        self.conv = FibreBundleConv(channels, basis_dim, heads)
+        self.norm = nn.LayerNorm(channels)
+        self.mlp = nn.Sequential(
+            nn.Linear(channels, widening * channels), nn.GELU(), nn.Linear(widening * channels, channels)
+        )
+
+    def forward(self, x_src: Tensor, nbr: Neighbours, basis: Tensor, fibre_basis: Tensor,
+                x_dst: Tensor | None = None) -> Tensor:
+        return self.mlp(self.norm(self.conv(x_src, nbr, basis, fibre_basis, x_dst)))
+
+
+def lift(scalar: Tensor, vec: Tensor, grid: Tensor) -> Tensor:
+    """Lift node features onto the grid: scalars repeated, vectors as v . o.
+
+    scalar [B, N, S], vec [B, N, V, 3], grid [O, 3] -> [B, N, O, S + V].
+    """
+    proj = torch.einsum("bnvd,od->bnov", vec, grid)
+    rep = scalar[:, :, None, :].expand(*scalar.shape[:2], grid.shape[0], scalar.shape[-1])
+    return torch.cat([rep, proj], dim=-1)
+
+
+def readout(features: Tensor, grid: Tensor) -> tuple[Tensor, Tensor]:
+    """Invariant scalars and equivariant vectors from per-orientation outputs.
+
+    features [B, N, O, 2 n] -> scalars c = mean_o f[:n] [B, N, n], vectors v = mean_o f[n:](o) o
+    [B, N, n, 3].
+    """
+    n = features.shape[-1] // 2
+    scalars = features[..., :n].mean(dim=2)
+    vectors = torch.einsum("bnok,od->bnkd", features[..., n:], grid) / grid.shape[0]
+    return scalars, vectors
