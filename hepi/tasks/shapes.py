@@ -12,9 +12,10 @@ origin at the outline's area centroid) extruded over z in [-thickness/2, thickne
   outline sampled at the lattice spacing on the faces and on layers of the side wall - trimmed
   to the paper's exact count by farthest-point sampling seeded with the corners.
 * ``hole_pieces(clearance, half_size)``: convex polygons tiling the square plate minus the outline
-  dilated by ``clearance`` (a circumscribed polygon of the exact dilation, so the gap is at
-  least ``clearance`` everywhere): the fixed body with the shape-matched cut-out of the
-  insertion tasks.
+  offset outward by ``clearance`` (mitred corners, so the gap is at least ``clearance``
+  everywhere): the fixed body with the shape-matched cut-out of the insertion tasks. The plate
+  is cut along rays from the centroid through the cut-out's convex corners, which needs an
+  outline that is star-shaped about its centroid (all INSERTION_SHAPES; not the A and E).
 
 All results are deterministic and cached.
 """
@@ -48,7 +49,6 @@ NUM_KEYPOINTS: dict[str, dict[str, int]] = {
     "e-shape": {"low": 24, "high": 1972},
 }
 MAX_CLEARANCE = 0.02  # m, largest insertion clearance hole_pieces accepts
-ARC_STEP = math.pi / 3  # rad, largest turn covered by one segment of a dilated convex corner
 _EPS = 1e-12
 
 
@@ -172,28 +172,30 @@ def _trapezoids(rings: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def _merge_convex(pieces: list[np.ndarray]) -> list[np.ndarray]:
-    """Greedily merge pairs of convex pieces whose union is convex (hull area == sum of areas)."""
-    pieces = [convex_hull(p) for p in pieces]
-    areas = [polygon_area(p) for p in pieces]
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(pieces)):
-            for j in range(i + 1, len(pieces)):
-                lo = np.maximum(pieces[i].min(0), pieces[j].min(0))
-                hi = np.minimum(pieces[i].max(0), pieces[j].max(0))
-                if np.any(lo > hi + 1e-9):
-                    continue
-                hull = convex_hull(np.concatenate([pieces[i], pieces[j]]))
-                area = polygon_area(hull)
-                if area <= (areas[i] + areas[j]) * (1 + 1e-9):
-                    pieces[i], areas[i] = hull, area
-                    del pieces[j], areas[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    return pieces
+    """Greedily merge pairs of convex pieces whose union is convex (hull area == sum of areas),
+    the pair with the largest merged area first."""
+    live = {k: convex_hull(p) for k, p in enumerate(pieces)}
+    area = {k: polygon_area(p) for k, p in live.items()}
+
+    def merged(i: int, j: int) -> np.ndarray | None:
+        lo = np.maximum(live[i].min(0), live[j].min(0))
+        hi = np.minimum(live[i].max(0), live[j].max(0))
+        if np.any(lo > hi + 1e-9):
+            return None
+        hull = convex_hull(np.concatenate([live[i], live[j]]))
+        return hull if polygon_area(hull) <= (area[i] + area[j]) * (1 + 1e-9) else None
+
+    cand = {(i, j): h for i in live for j in live if i < j and (h := merged(i, j)) is not None}
+    nxt = len(pieces)
+    while cand:
+        i, j = max(cand, key=lambda ij: (area[ij[0]] + area[ij[1]], -ij[0], -ij[1]))
+        live[nxt], area[nxt] = cand[(i, j)], area[i] + area[j]
+        for k in (i, j):
+            del live[k], area[k]
+        cand = {ij: h for ij, h in cand.items() if i not in ij and j not in ij}
+        cand.update({(k, nxt): h for k in live if k != nxt and (h := merged(k, nxt)) is not None})
+        nxt += 1
+    return list(live.values())
 
 
 def convex_decomposition(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> tuple[np.ndarray, ...]:
@@ -225,26 +227,60 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-# --------------------------------------------------------------------------- dilation
-def dilate(poly: np.ndarray, clearance: float) -> np.ndarray:
-    """A polygon [Q, 2] containing the Minkowski sum of CCW `poly` [P, 2] and a disk of radius `clearance`.
-
-    Edges move out by `clearance`; a concave corner becomes the offset edges' intersection (exact),
-    a convex corner's arc is replaced by ceil(turn / ARC_STEP) tangent segments (circumscribed).
-    """
+# --------------------------------------------------------------------------- dilation and plate
+def _turns(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per vertex of CCW `poly` [P, 2]: the turn angle [P] (rad, > 0 at convex corners) and the
+    angle [P] of the incoming edge's outward normal."""
     d_in = poly - np.roll(poly, 1, axis=0)
     d_out = np.roll(poly, -1, axis=0) - poly
-    d_in /= np.linalg.norm(d_in, axis=1, keepdims=True)
-    d_out /= np.linalg.norm(d_out, axis=1, keepdims=True)
     turn = np.arctan2(d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0], np.sum(d_in * d_out, axis=1))
-    normal_angle = np.arctan2(-d_in[:, 0], d_in[:, 1])  # outward normal of the incoming edge
-    out = []
-    for v, th, phi in zip(poly, turn, normal_angle, strict=True):
-        k = max(1, math.ceil(th / ARC_STEP - 1e-9))
-        r = clearance / math.cos(th / (2 * k))
-        ang = phi + (np.arange(k) + 0.5) * th / k
-        out.append(v + r * np.stack([np.cos(ang), np.sin(ang)], axis=1))
-    return np.concatenate(out)
+    return turn, np.arctan2(-d_in[:, 0], d_in[:, 1])
+
+
+def dilate(poly: np.ndarray, clearance: float) -> np.ndarray:
+    """Mitred offset [P, 2] of CCW `poly` [P, 2]: every edge moved out by `clearance` (m).
+
+    It contains the Minkowski sum of the polygon and a disk of radius `clearance`; the gap is
+    exactly `clearance` along the edges and at concave corners, clearance / cos(turn / 2) at a
+    convex corner that turns by `turn`.
+    """
+    turn, normal = _turns(poly)
+    ang = normal + turn / 2
+    return poly + (clearance / np.cos(turn / 2))[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+
+
+def is_star_shaped(poly: np.ndarray) -> bool:
+    """True if every edge of CCW `poly` [P, 2] turns strictly counter-clockwise about the origin
+    (the whole polygon is visible from the origin, each boundary ray crossing it once)."""
+    nxt = np.roll(poly, -1, axis=0)
+    return bool(np.all(poly[:, 0] * nxt[:, 1] - poly[:, 1] * nxt[:, 0] > _EPS))
+
+
+def plate_sectors(hole: np.ndarray, half_size: float) -> tuple[np.ndarray, ...]:
+    """Convex CCW pieces tiling the square [-half_size, half_size]^2 minus `hole` [P, 2].
+
+    `hole` must be CCW, star-shaped about the origin (see `is_star_shaped`) and inside the square.
+    The square is cut along the rays from the origin through the hole's convex corners: each
+    piece spans two consecutive such rays, its inner side the (concave-from-outside) hole chain.
+    """
+    convex = np.flatnonzero(_turns(hole)[0] > 0)
+    hits = hole * (half_size / np.abs(hole).max(axis=1))[:, None]
+    corners = half_size * np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
+    corner_ang = np.arctan2(corners[:, 1], corners[:, 0])
+    hole_ang = np.arctan2(hole[:, 1], hole[:, 0])
+    pieces = []
+    for i, j in zip(convex, np.roll(convex, -1), strict=True):
+        span = (hole_ang[j] - hole_ang[i]) % (2 * np.pi)
+        rel = (corner_ang - hole_ang[i]) % (2 * np.pi)
+        inside = np.flatnonzero((rel > 0) & (rel < span))
+        chain = hole[(np.arange(j, j - (j - i) % len(hole) - 1, -1)) % len(hole)]  # v_j back to v_i
+        outer = corners[inside[np.argsort(rel[inside])]]
+        ring = np.concatenate([hits[i : i + 1], outer, hits[j : j + 1], chain])
+        hull = convex_hull(ring)
+        if not math.isclose(polygon_area(hull), polygon_area(ring), rel_tol=1e-9):
+            raise ValueError("plate_sectors: a sector is not convex; is the hole star-shaped about (0, 0)?")
+        pieces.append(_canonical(hull))
+    return tuple(pieces)
 
 
 # --------------------------------------------------------------------------- outlines
@@ -417,16 +453,15 @@ class Shape:
         return _keypoints(self.name, _check_resolution(resolution)).copy()
 
     def hole_outline(self, clearance: float) -> np.ndarray:
-        """The cut-out [Q, 2]: a polygon containing the outline dilated by `clearance` (m)."""
+        """The cut-out [P, 2]: the outline offset outward by `clearance` (m), mitred (see `dilate`)."""
         return _hole_outline(self.name, _check_clearance(clearance)).copy()
 
     def hole_pieces(self, clearance: float, half_size: float) -> tuple[np.ndarray, ...]:
         """Convex CCW polygons tiling the plate [-half_size, half_size]^2 minus `hole_outline(clearance)`."""
-        clearance = _check_clearance(clearance)
-        half_size = float(half_size)
-        need = self.radius + 2 * MAX_CLEARANCE
+        clearance, half_size = _check_clearance(clearance), float(half_size)
+        need = float(np.abs(_hole_outline(self.name, clearance)).max())
         if not half_size > need:
-            raise ValueError(f"half_size must exceed {need:.3f} m for {self.name!r} (got {half_size})")
+            raise ValueError(f"half_size must exceed {need:.4f} m for {self.name!r} (got {half_size})")
         return _hole_pieces(self.name, clearance, half_size)
 
 
@@ -474,14 +509,15 @@ def _keypoints(name: str, resolution: str) -> np.ndarray:
 
 @functools.cache
 def _hole_outline(name: str, clearance: float) -> np.ndarray:
-    hole = dilate(_shape(name).outline, clearance)
-    if not is_simple(hole):
-        raise ValueError(f"clearance {clearance} m is too large for {name!r}: the cut-out self-intersects")
-    return _frozen(hole)
+    return _frozen(dilate(_shape(name).outline, clearance))
 
 
 @functools.cache
 def _hole_pieces(name: str, clearance: float, half_size: float) -> tuple[np.ndarray, ...]:
-    h = half_size
-    square = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
-    return convex_decomposition(square, (_hole_outline(name, clearance),))
+    hole = _hole_outline(name, clearance)
+    if not is_star_shaped(hole):
+        raise ValueError(
+            f"hole_pieces needs an outline star-shaped about its centroid; {name!r} is not "
+            f"(shapes with holes: {', '.join(INSERTION_SHAPES)})"
+        )
+    return plate_sectors(hole, half_size)
