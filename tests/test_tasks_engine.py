@@ -1,0 +1,168 @@
+"""The batched task engine (hepi/tasks/base.py), exercised through rigid-sliding."""
+
+import mujoco
+import mujoco.batch
+import numpy as np
+import pytest
+import torch
+
+import hepi
+from hepi.tasks.rigid_sliding import RigidSliding
+
+
+def zero_action(task, dtype=torch.float32):
+    return torch.zeros(task.num_envs, *task.action_shape, dtype=dtype)
+
+
+def random_actions(task, steps, seed):
+    g = torch.Generator().manual_seed(seed)
+    return [torch.rand(task.num_envs, *task.action_shape, generator=g) * 2 - 1 for _ in range(steps)]
+
+
+def rollout(task, actions):
+    obs = [task.reset()]
+    rewards = []
+    for a in actions:
+        o, r, _, _ = task.step(a)
+        obs.append(o)
+        rewards.append(r)
+    return obs, torch.stack(rewards)
+
+
+def test_same_seed_bit_identical_and_seeds_differ():
+    acts = random_actions(hepi.make("rigid-sliding", 6, seed=0), 8, seed=1)
+    o1, r1 = rollout(hepi.make("rigid-sliding", 6, seed=3), acts)
+    o2, r2 = rollout(hepi.make("rigid-sliding", 6, seed=3), acts)
+    o3, r3 = rollout(hepi.make("rigid-sliding", 6, seed=4), acts)
+    assert torch.equal(r1, r2)
+    for a, b in zip(o1, o2, strict=True):
+        assert torch.equal(a.obj.vec, b.obj.vec) and torch.equal(a.act.vec, b.act.vec)
+    assert not torch.equal(r1, r3)
+    assert not torch.equal(o1[0].obj.pos, o3[0].obj.pos)
+
+
+def test_reset_repeats_the_same_scenes():
+    task = hepi.make("rigid-sliding", 5, seed=7)
+    first = task.reset().obj.pos.clone()
+    for a in random_actions(task, 3, seed=0):
+        task.step(a)
+    assert torch.equal(task.reset().obj.pos, first)
+
+
+def test_horizon_done_and_auto_reset():
+    task = hepi.make("rigid-sliding", 4, seed=0, shapes=("hexagon",))
+    task.reset()
+    a = zero_action(task)
+    before = None
+    for t in range(1, task.HORIZON + 1):
+        obs, reward, done, info = task.step(a)
+        assert info["episode_step"] == t
+        assert bool(done.all()) == (t == task.HORIZON) and bool(done.any()) == (t == task.HORIZON)
+        if t == task.HORIZON - 1:
+            before = obs.obj.pos
+    assert task.episode_step == 0
+    # zero actions hold the objects still, so only the auto-reset changes them
+    assert not torch.allclose(obs.obj.pos, before)
+
+
+def test_last_step_weights_and_dt_scaling():
+    task = hepi.make("rigid-sliding", 3, seed=0)
+    task.reset()
+    acts = random_actions(task, task.HORIZON, seed=2)
+    for t, a in enumerate(acts, start=1):
+        _, reward, _, info = task.step(a)
+        terms = info["reward_terms"]
+        last = t > task.HORIZON - 2
+        w = {"goal": 4.0 if last else 0.8, "rot": 2.0 if last else 0.4, "obj_vel": 0.1, "action_rate": 0.002}
+        expected = -0.04 * sum(w[k] * terms[k].double() for k in w)
+        torch.testing.assert_close(reward.double(), expected, rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (torch.zeros(4, 1, 2, 3), "shape"),
+        (torch.zeros(3, 1, 2, 2), "shape"),
+        (torch.zeros(4, 1, 2, 2, dtype=torch.int32), "dtype"),
+        (torch.full((4, 1, 2, 2), float("nan")), "NaN"),
+        (torch.full((4, 1, 2, 2), float("inf")), "NaN"),
+        (np.zeros((4, 1, 2, 2), dtype=np.float32), "torch.Tensor"),
+    ],
+)
+def test_bad_actions_rejected(bad, message):
+    task = hepi.make("rigid-sliding", 4, seed=0)
+    task.reset()
+    with pytest.raises((ValueError, TypeError), match=message):
+        task.step(bad)
+
+
+def test_float64_action_accepted():
+    task = hepi.make("rigid-sliding", 2, seed=0)
+    task.reset()
+    task.step(zero_action(task, torch.float64))
+
+
+def test_meta_device_action_rejected():
+    task = hepi.make("rigid-sliding", 2, seed=0)
+    task.reset()
+    with pytest.raises(ValueError, match="device"):
+        task.step(torch.zeros(2, 1, 2, 2, device="meta"))
+
+
+def test_bad_options_and_task_id():
+    with pytest.raises(ValueError, match="rigid-sliding"):
+        hepi.make("rigid-slidng", 2)
+    with pytest.raises(ValueError, match="valid options"):
+        hepi.make("rigid-sliding", 2, colour="red")
+    with pytest.raises(ValueError, match="choose from"):
+        hepi.make("rigid-sliding", 2, shapes=("circle",))
+    with pytest.raises(ValueError, match="choose from"):
+        hepi.make("rigid-sliding", 2, resolution="medium")
+    with pytest.raises(ValueError, match="choose from"):
+        hepi.make("rigid-sliding", 2, yaw_rule="magic")
+    with pytest.raises(ValueError, match="knn_k"):
+        hepi.make("rigid-sliding", 2, knn_k=0)
+    with pytest.raises(ValueError, match="num_envs"):
+        hepi.make("rigid-sliding", 0)
+
+
+def test_blow_up_resets_env_and_is_counted():
+    task = hepi.make("rigid-sliding", 4, seed=0)
+    task.reset()
+    task.qvel[1, 0] = 1e9  # a huge velocity: MuJoCo warns / the state leaves its bounds
+    task.qpos[2, 1] = np.nan
+    obs, reward, _, info = task.step(zero_action(task))
+    assert info["instabilities"] == 2 and task.total_instabilities == 2
+    assert torch.isfinite(reward).all() and torch.isfinite(obs.obj.pos).all()
+    assert np.abs(task.qpos[[1, 2], :2]).max() <= 1.0 + 1e-9  # back inside the sample space
+    _, _, _, info = task.step(zero_action(task))
+    assert info["instabilities"] == 0 and task.total_instabilities == 2
+
+
+def test_per_env_models_match_stepping_each_model_alone():
+    task = hepi.make("rigid-sliding", 4, seed=0, shapes=("triangle", "star"))
+    task.reset()
+    acts = random_actions(task, 3, seed=5)
+    start_q, start_v = task.qpos.copy(), task.qvel.copy()
+    ctrls = []
+    for a in acts:
+        task.step(a)
+        ctrls.append(task.ctrl.copy())
+    for i in range(task.num_envs):
+        m = task.models[i]
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:] = start_q[i], start_v[i]
+        for c in ctrls:
+            d.ctrl[:] = c[i]
+            for _ in range(task.DECIMATION):
+                mujoco.mj_step(m, d)
+        np.testing.assert_array_equal(d.qpos, task.qpos[i])
+    assert task.models[0] is task.models[1] and task.models[1] is not task.models[2]
+
+
+def test_spec_without_physics_matches_task():
+    spec = RigidSliding.make_spec(shapes=("triangle", "plus"))
+    task = hepi.make("rigid-sliding", 2, shapes=("triangle", "plus"))
+    assert spec == task.spec
+    assert hepi.tasks.registry.spec("rigid-sliding", shapes=("triangle", "plus")) == spec
+    assert spec.num_obj == 24 and spec.action_shape == (1, 2, 2)
