@@ -126,7 +126,8 @@ def test_bad_options_and_task_id():
         hepi.make("rigid-sliding", 0)
 
 
-def test_blow_up_resets_env_and_is_counted():
+def test_blow_up_resets_env_and_is_counted(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warning to MUJOCO_LOG.TXT in the cwd
     task = hepi.make("rigid-sliding", 4, seed=0)
     task.reset()
     task.qvel[1, 0] = 1e9  # a huge velocity: MuJoCo warns / the state leaves its bounds

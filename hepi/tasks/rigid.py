@@ -26,6 +26,7 @@ import torch
 from hepi.graph import Graph, NodeSet, knn
 from hepi.tasks import shapes as shapes_mod
 from hepi.tasks.base import BatchedTask
+from hepi.tasks.mjcf import fmt, piece_geoms, polygon_inertia
 from hepi.tasks.spec import TaskSpec
 
 OBJECT_MASS = 1.0  # kg, every shape (uniform density prism)
@@ -37,6 +38,74 @@ SUCCESS_ANGLE = 0.2  # rad
 OBJECT_RGBA = "0.85 0.45 0.15 1"
 GHOST_RGBA = "0.2 0.8 0.3 0.35"
 TYPE_SCALARS = ("type_obj", "type_act")
+NO_CONTACT = 'contype="0" conaffinity="0"'
+PAD_GEOM = f'{NO_CONTACT} rgba="0 0 0 0" mass="0"'
+PLANAR_JOINTS = (("x", "slide", "1 0 0"), ("y", "slide", "0 1 0"), ("yaw", "hinge", "0 0 1"))
+SPATIAL_JOINTS = (*PLANAR_JOINTS[:2], ("z", "slide", "0 0 1"), PLANAR_JOINTS[2])
+
+
+# ------------------------------------------------------------------------- MJCF scene
+def joints_xml(joints, damping: float = 0.0) -> str:
+    """Slide/hinge joints (name, type, axis); hinges carry YAW_ARMATURE, damping scaled alike."""
+    out = []
+    for name, kind, axis in joints:
+        hinge = kind == "hinge"
+        arm = f' armature="{YAW_ARMATURE}"' if hinge else ""
+        damp = damping * YAW_ARMATURE if hinge else damping
+        out.append(f'<joint name="{name}" type="{kind}" axis="{axis}" damping="{damp}"{arm}/>')
+    return "".join(out)
+
+
+def velocity_actuators(joints, force: float | None = None, torque: float | None = None) -> str:
+    """Velocity actuators (KV_LINEAR / KV_YAW) on the joints, optionally force-limited."""
+    out = []
+    for name, kind, _ in joints:
+        hinge = kind == "hinge"
+        limit = torque if hinge else force
+        rng = f' forcelimited="true" forcerange="{-limit} {limit}"' if limit else ""
+        out.append(f'<velocity joint="{name}" kv="{KV_YAW if hinge else KV_LINEAR}"{rng}/>')
+    return "".join(out)
+
+
+def scene_xml(name: str, shape, slots: int, k: int, joints: str, actuators: str, body_z: float,
+              contact: bool = False, extra_body: str = "", extra_world: str = "",
+              extra_assets: str = "", extra: str = "", floor_z: float = 0.0) -> str:
+    """MJCF of one env: floor, the object (its pieces padded to ``slots`` geoms of ``k``-gon
+    prisms) on ``joints`` at height ``body_z``, the target ghost (mocap body 0), plus extras.
+
+    ``contact`` lets the object's pieces collide (contype/conaffinity 1); without it collisions
+    are disabled model-wide. ``extra_body`` goes into the object body, ``extra`` into <mujoco>
+    (e.g. <equality>); the floor (visual only) sits at ``floor_z``.
+    """
+    t = shape.thickness
+    obj_attrs = f'rgba="{OBJECT_RGBA}" ' + ('contype="1" conaffinity="1"' if contact else NO_CONTACT)
+    assets, geoms = piece_geoms("obj", shape.pieces, slots, k, -t / 2, t / 2, obj_attrs, PAD_GEOM)
+    g_assets, g_geoms = piece_geoms(
+        "goal", shape.pieces, slots, k, -t / 2, t / 2, f'rgba="{GHOST_RGBA}" {NO_CONTACT}', PAD_GEOM
+    )
+    inertia = polygon_inertia(shape.outline, OBJECT_MASS, t)
+    flag = "" if contact else '<flag contact="disable"/>'
+    return f"""<mujoco model="{name}">
+<compiler angle="radian"/>
+<option timestep="0.01" integrator="implicitfast" gravity="0 0 0">{flag}</option>
+<visual><global offwidth="640" offheight="480"/></visual>
+<asset>{assets}{g_assets}{extra_assets}
+<texture name="grid" type="2d" builtin="checker" rgb1=".9 .9 .9" rgb2=".8 .8 .8" width="64" height="64"/>
+<material name="grid" texture="grid" texrepeat="8 8"/></asset>
+<worldbody>
+<light pos="0 0 4" dir="0 0 -1" directional="true"/>
+<geom name="floor" type="plane" size="2 2 0.05" pos="0 0 {floor_z}" material="grid" {NO_CONTACT}/>
+<body name="target" mocap="true" pos="0 0 {body_z}">{g_geoms}</body>
+<body name="object" pos="0 0 {body_z}">
+{joints}
+<inertial pos="0 0 0" mass="{OBJECT_MASS}" fullinertia="{fmt(inertia)}"/>
+{geoms}{extra_body}
+</body>
+{extra_world}
+</worldbody>
+<actuator>{actuators}</actuator>
+{extra}
+</mujoco>"""
 
 
 # ------------------------------------------------------------------------- rotations

@@ -18,16 +18,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from hepi.tasks.mjcf import fmt, piece_geoms, polygon_inertia
 from hepi.tasks.rigid import (
-    GHOST_RGBA,
-    KV_LINEAR,
-    KV_YAW,
-    OBJECT_MASS,
-    OBJECT_RGBA,
-    YAW_ARMATURE,
+    NO_CONTACT,
+    PLANAR_JOINTS,
     RigidTask,
+    joints_xml,
     quat_to_mat,
+    scene_xml,
+    velocity_actuators,
     yaw_quat,
 )
 from hepi.tasks.shapes import SHAPES
@@ -37,9 +35,6 @@ YAW_GAINS = {"heading": 4.0, "target": 20.0}  # yaw-rule gain per rule
 YAW_RATE_LIMIT = 10.0  # rad/s, clip of the commanded yaw rate
 SUCTION_RGBA = "0.2 0.3 0.9 1"
 
-NO_CONTACT = 'contype="0" conaffinity="0"'
-PAD_GEOM = f'{NO_CONTACT} rgba="0 0 0 0" mass="0"'
-
 
 def yaw_rate(v2: np.ndarray, lever: np.ndarray, gain: float) -> np.ndarray:
     """w_z = gain * (r x v_perp)_z / |r|^2, clipped; v2, lever [B, 3] -> [B] (rad/s)."""
@@ -47,52 +42,6 @@ def yaw_rate(v2: np.ndarray, lever: np.ndarray, gain: float) -> np.ndarray:
     v_perp = v2 - ((v2 * lever).sum(-1) / r2)[:, None] * lever
     cross_z = lever[:, 0] * v_perp[:, 1] - lever[:, 1] * v_perp[:, 0]
     return np.clip(gain * cross_z / r2, -YAW_RATE_LIMIT, YAW_RATE_LIMIT)
-
-
-def planar_template(name: str, shape, slots: int, k: int, extra_body: str = "", extra_world: str = "",
-                    actuators: str = "", contact: bool = False, obj_damping: float = 0.0,
-                    kv: bool = True) -> str:
-    """MJCF of a planar object (slide x, slide y, hinge yaw) resting on the floor, plus its ghost.
-
-    With ``kv`` the three joints get velocity actuators (sliding); ``contact`` lets the object's
-    pieces collide (pushing). ``extra_body`` goes inside the object body, ``extra_world`` into
-    the worldbody, ``actuators`` into <actuator>.
-    """
-    t = shape.thickness
-    obj_attrs = f'rgba="{OBJECT_RGBA}" ' + ('contype="1" conaffinity="1"' if contact else NO_CONTACT)
-    assets, geoms = piece_geoms("obj", shape.pieces, slots, k, -t / 2, t / 2, obj_attrs, PAD_GEOM)
-    g_assets, g_geoms = piece_geoms(
-        "goal", shape.pieces, slots, k, -t / 2, t / 2, f'rgba="{GHOST_RGBA}" {NO_CONTACT}', PAD_GEOM
-    )
-    inertia = polygon_inertia(shape.outline, OBJECT_MASS, t)
-    if kv:
-        actuators = (
-            f'<velocity joint="x" kv="{KV_LINEAR}"/><velocity joint="y" kv="{KV_LINEAR}"/>'
-            f'<velocity joint="yaw" kv="{KV_YAW}"/>' + actuators
-        )
-    flag = "" if contact else '<flag contact="disable"/>'
-    return f"""<mujoco model="{name}">
-<compiler angle="radian"/>
-<option timestep="0.01" integrator="implicitfast" gravity="0 0 0">{flag}</option>
-<visual><global offwidth="640" offheight="480"/></visual>
-<asset>{assets}{g_assets}
-<texture name="grid" type="2d" builtin="checker" rgb1=".9 .9 .9" rgb2=".8 .8 .8" width="64" height="64"/>
-<material name="grid" texture="grid" texrepeat="8 8"/></asset>
-<worldbody>
-<light pos="0 0 4" dir="0 0 -1" directional="true"/>
-<geom name="floor" type="plane" size="2 2 0.05" material="grid" {NO_CONTACT}/>
-<body name="object" pos="0 0 {t / 2}">
-<joint name="x" type="slide" axis="1 0 0" damping="{obj_damping}"/>
-<joint name="y" type="slide" axis="0 1 0" damping="{obj_damping}"/>
-<joint name="yaw" type="hinge" axis="0 0 1" armature="{YAW_ARMATURE}" damping="{obj_damping * YAW_ARMATURE}"/>
-<inertial pos="0 0 0" mass="{OBJECT_MASS}" fullinertia="{fmt(inertia)}"/>
-{geoms}{extra_body}
-</body>
-<body name="target" mocap="true" pos="0 0 {t / 2}">{g_geoms}</body>
-{extra_world}
-</worldbody>
-<actuator>{actuators}</actuator>
-</mujoco>"""
 
 
 class RigidSliding(RigidTask):
@@ -127,7 +76,10 @@ class RigidSliding(RigidTask):
             f'<geom name="suction" type="cylinder" size="0.03 0.01" pos="0 0 {t / 2 + 0.01}" '
             f'rgba="{SUCTION_RGBA}" {NO_CONTACT} mass="0"/>'
         )
-        return planar_template(self.NAME, shape, slots, k, extra_body=cup)
+        return scene_xml(
+            self.NAME, shape, slots, k, joints=joints_xml(PLANAR_JOINTS), extra_body=cup,
+            actuators=velocity_actuators(PLANAR_JOINTS), body_z=t / 2,
+        )
 
     # ----------------------------------------------------------------- state
     def object_pose(self):
