@@ -1,0 +1,52 @@
+# hepi train: the base configuration. Pick groups with task=, model=, algo=, preset=; override
+# any key (e.g. seed=3 num_envs=256 algo.cov_bound=0.0025); sweep with -m seed=0,1,2.
+defaults:
+  - task: rigid-sliding
+  - model: hepi
+  - algo: trpl
+  - _self_
+  - preset: paper
+  # per-task values of the preset (configs/preset/<preset>/<task>.yaml), when there are any
+  - optional preset_task@_global_: ${preset}/${task}
+  # per-model values of the preset (configs/preset_model/<preset>/<model>.yaml)
+  - optional preset_model@_global_: ${preset}/${model}
+
+seed: 0
+device: cpu
+threads: null            # torch CPU threads (null: torch's default)
+num_envs: 1000
+rollout_steps: 100       # env steps per iteration and env (a multiple of the horizon)
+total_frames: 20000000
+epochs: 5
+minibatch_size: 1000
+lr_actor: 3.0e-4
+lr_critic: 3.0e-4
+adam_eps: 1.0e-5
+critic_coef: 0.5
+value_clip: 0.2          # null: no value clipping
+max_grad_norm: null      # null: no gradient clipping
+gamma: 0.99
+lam: 0.95
+critic:
+  hidden: 64
+normalizer:
+  floor: 0.1             # lower bound of the running RMS of each vector feature
+  noise_std: 0.0         # Gaussian noise on normalized inputs in training
+eval:
+  every: 10              # iterations between evaluations (0: only at the end)
+  num_envs: 1000
+  seed: 1000003
+checkpoint_every: 1
+tensorboard: true
+runs_root: runs
+resume: null             # a run directory to continue
+
+hydra:
+  run:
+    dir: ${hepi_run_dir:${resume},${runs_root},${task.id},${model.name},${algo.name},${seed}}
+  sweep:
+    dir: ${runs_root}/sweep-${now:%Y%m%d-%H%M%S}
+    subdir: ${task.id}-${model.name}-${algo.name}-${seed}
+  job:
+    chdir: false
+  output_subdir: .hydra

@@ -1,0 +1,9 @@
+# Rigid-Sliding on a 2-core CPU: one shape (plus), 64 envs x 100 steps = 6400 frames per batch.
+task:
+  options:
+    shapes: [plus]
+num_envs: 64
+rollout_steps: 100
+total_frames: 1000000
+minibatch_size: 800
+epochs: 5

@@ -1,0 +1,2 @@
+id: cloth-hanging
+options: {}

@@ -1,0 +1,2 @@
+id: rigid-sliding
+options: {}

@@ -1,0 +1,2 @@
+id: rope-closing
+options: {}

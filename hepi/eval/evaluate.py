@@ -1,0 +1,83 @@
+"""Evaluation on fixed scenes with the policy's mean action, and ``hepi eval <run dir>``.
+
+    hepi eval runs/<run> [--checkpoint best|last] [--num-envs N] [--seed S] [--out eval.json]
+
+writes ``eval.json`` into the run directory: return_mean, return_std, success_rate,
+num_episodes, the mean return of every reward term, and what was evaluated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from hepi.rl.normalize import VecNormalizer
+
+EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
+
+
+@torch.no_grad()
+def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str = "cpu") -> dict[str, float]:
+    """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
+    the policy's mean on frozen normalization statistics, without noise.
+
+    Returns return_mean, return_std (undiscounted, over envs), success_rate (at the episode's
+    last step), num_episodes, and term/<name>: each raw (unweighted) reward term summed over the
+    episode times dt, averaged over envs.
+    """
+    was_training = policy.training
+    policy.eval()
+    obs = task.reset()
+    B = task.num_envs
+    ret = torch.zeros(B, dtype=torch.float64)
+    terms: dict[str, torch.Tensor] = {}
+    info = {}
+    for _ in range(task.spec.horizon):
+        mean, _ = policy.mean_std(normalizer(obs).to(device))
+        obs, reward, done, info = task.step(mean.float().cpu())
+        ret += reward.double()
+        for k, v in info["reward_terms"].items():
+            terms[k] = terms.get(k, torch.zeros(B, dtype=torch.float64)) + v.double()
+    if not bool(done.all()):
+        raise RuntimeError(f"evaluation ran {task.spec.horizon} steps but the episode did not end")
+    policy.train(was_training)
+    out = {
+        "return_mean": ret.mean().item(),
+        "return_std": ret.std(unbiased=False).item(),
+        "success_rate": info["success"].double().mean().item(),
+        "num_episodes": B,
+    }
+    out.update({f"term/{k}": (v.mean() * task.dt).item() for k, v in terms.items()})
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``hepi eval <run dir>``: evaluate the run's best (or last) checkpoint -> eval.json."""
+    from hepi.rl.trainer import Trainer
+
+    parser = argparse.ArgumentParser(prog="hepi eval", description=__doc__.split("\n\n")[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--checkpoint", default="best", choices=["best", "last"])
+    parser.add_argument("--num-envs", type=int, default=None, help="scenes (default: the run's eval size)")
+    parser.add_argument("--seed", type=int, default=None, help="scene seed (default: the run's eval seed)")
+    parser.add_argument("--out", type=Path, default=None, help="output file (default <run dir>/eval.json)")
+    args = parser.parse_args(argv)
+    ckpt = args.run_dir / f"{args.checkpoint}.pt"
+    if not ckpt.is_file():
+        ckpt = args.run_dir / "last.pt"
+    trainer = Trainer.from_checkpoint(ckpt)
+    cfg = trainer.cfg
+    num_envs = args.num_envs or cfg["eval"]["num_envs"]
+    seed = cfg["eval"]["seed"] if args.seed is None else args.seed
+    result = trainer.evaluate(num_envs=num_envs, seed=seed)
+    result.update({"checkpoint": str(ckpt), "frames": trainer.frames, "iteration": trainer.iteration,
+                   "task": cfg["task"]["id"], "model": cfg["model"]["name"], "algo": cfg["algo"]["name"],
+                   "seed": cfg["seed"], "eval_seed": seed})
+    out = args.out or args.run_dir / "eval.json"
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+    return 0

@@ -1,0 +1,333 @@
+"""The on-policy trainer: collect with the current policy, GAE, epochs of minibatch updates of a
+PPO or TRPL policy objective and a clipped value loss, periodic evaluation on fixed scenes,
+checkpoints that resume exactly, JSONL + TensorBoard logs and a progress bar.
+
+The configuration is a plain dict (from Hydra, see ``configs/``) with the keys of
+``configs/config.yaml``. A run lives in one directory: ``config.yaml``, ``last.pt`` (resumable),
+``best.pt`` (best evaluation return), ``log.jsonl``, ``tb/``.
+
+Each iteration collects ``rollout_steps`` (a multiple of the horizon) steps of ``num_envs`` envs,
+so iterations end at episode boundaries, where the task has just drawn new scenes. The
+checkpoint stores the task's RNG state from just before that last step's automatic reset, and
+a resumed run replays the reset from it.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import OmegaConf
+
+import hepi
+from hepi.eval.evaluate import run_episodes
+from hepi.graph import Graph
+from hepi.nn import make_critic, make_policy
+from hepi.rl import checkpoint
+from hepi.rl.gaussian import flat, log_prob
+from hepi.rl.logger import Logger
+from hepi.rl.normalize import VecNormalizer
+from hepi.rl.ppo import PPOObjective
+from hepi.rl.rollout import Batch, Rollout
+from hepi.rl.trpl.objective import TRPLObjective
+
+ALGOS = {"ppo": PPOObjective, "trpl": TRPLObjective}
+
+
+class TrainingDiverged(RuntimeError):
+    """A loss became NaN or infinite."""
+
+
+def make_objective(algo: dict[str, Any]):
+    """The policy objective of ``algo`` = {"name": "ppo" | "trpl", **its options}."""
+    name = algo.get("name")
+    if name not in ALGOS:
+        raise ValueError(f"algo: unknown algorithm {name!r}; choose one of: {', '.join(ALGOS)}")
+    return ALGOS[name](**{k: v for k, v in algo.items() if k != "name"})
+
+
+def _check_config(cfg: dict[str, Any], horizon: int) -> None:
+    positive = ("num_envs", "rollout_steps", "epochs", "minibatch_size", "total_frames")
+    for key in positive:
+        if not isinstance(cfg[key], int) or cfg[key] < 1:
+            raise ValueError(f"{key} must be a positive integer; got {cfg[key]!r}")
+    if cfg["rollout_steps"] % horizon:
+        raise ValueError(f"rollout_steps must be a multiple of the task's horizon {horizon}; "
+                         f"got {cfg['rollout_steps']}")
+    frames = cfg["num_envs"] * cfg["rollout_steps"]
+    if cfg["minibatch_size"] > frames:
+        raise ValueError(f"minibatch_size must be <= num_envs * rollout_steps = {frames}; "
+                         f"got {cfg['minibatch_size']}")
+
+
+class Trainer:
+    """Train ``cfg["model"]`` with ``cfg["algo"]`` on ``cfg["task"]``; see the module docstring."""
+
+    def __init__(self, cfg: dict[str, Any], run_dir: str | Path | None = None, progress: bool = True):
+        self.cfg = copy.deepcopy(cfg)
+        self.run_dir = Path(run_dir) if run_dir is not None else None
+        self.show_progress = progress
+        if cfg.get("threads"):
+            torch.set_num_threads(int(cfg["threads"]))
+        torch.manual_seed(cfg["seed"])
+        self.device = torch.device(cfg["device"])
+        task_opts = dict(cfg["task"].get("options") or {})
+        self.task = hepi.make(cfg["task"]["id"], cfg["num_envs"], seed=cfg["seed"], **task_opts)
+        self.spec = self.task.spec
+        _check_config(cfg, self.spec.horizon)
+        self.policy = make_policy(cfg["model"]["name"], self.spec, **(cfg["model"].get("options") or {}))
+        self.critic = make_critic(self.spec, **(cfg.get("critic") or {}))
+        self.policy.to(self.device)
+        self.critic.to(self.device)
+        norm = cfg["normalizer"]
+        self.normalizer = VecNormalizer({"obj": len(self.spec.obj_vec), "act": len(self.spec.act_vec),
+                                         "critic": len(self.spec.critic_vec)}, floor=norm["floor"])
+        self.objective = make_objective(dict(cfg["algo"]))
+        adam = dict(eps=cfg["adam_eps"])
+        self.opt_actor = torch.optim.Adam(self.policy.parameters(), lr=cfg["lr_actor"], **adam)
+        self.opt_critic = torch.optim.Adam(self.critic.parameters(), lr=cfg["lr_critic"], **adam)
+        self.generator = torch.Generator().manual_seed(cfg["seed"])
+        self.iteration, self.frames, self.elapsed = 0, 0, 0.0
+        self.best_return = -math.inf
+        self._eval_task = None
+        self._task_rng_before_reset: dict | None = None
+        self.obs: Graph = self.task.reset()
+        self._snapshot: dict | None = None
+
+    # ------------------------------------------------------------------ collection
+    @torch.no_grad()
+    def collect(self) -> tuple[Batch, dict[str, float]]:
+        """``rollout_steps`` steps of every env with actions sampled from the current policy."""
+        cfg, task = self.cfg, self.task
+        roll = Rollout()
+        ep_return = torch.zeros(task.num_envs, dtype=torch.float64)
+        term_sums: dict[str, torch.Tensor] = {}
+        done_returns, successes, term_means, instabilities = [], [], {}, 0
+        noise = cfg["normalizer"]["noise_std"]
+        obs = self.obs
+        for t in range(cfg["rollout_steps"]):
+            self.normalizer.update(obs)
+            nobs = self.normalizer(obs, noise_std=noise, generator=self.generator).to(self.device)
+            mean, std = self.policy.mean_std(nobs)
+            value = self.critic(nobs)
+            eps = torch.randn(mean.shape, generator=self.generator).to(self.device)
+            action = mean + std * eps
+            var = std**2
+            if t == cfg["rollout_steps"] - 1:
+                self._task_rng_before_reset = copy.deepcopy(task._rng.bit_generator.state)
+            obs, reward, done, info = task.step(action.float().cpu())
+            logp = log_prob(flat(mean), flat(var), flat(action))
+            roll.add(nobs, action, logp, mean, var, value, reward.to(self.device), done.to(self.device))
+            instabilities += info["instabilities"]
+            ep_return += reward.double()
+            for k, v in info["reward_terms"].items():
+                term_sums[k] = term_sums.get(k, torch.zeros_like(ep_return)) + v.double()
+            if bool(done.any()):
+                done_returns.append(ep_return[done].clone())
+                successes.append(info["success"][done].double())
+                for k, v in term_sums.items():
+                    term_means.setdefault(k, []).append(v[done] * task.dt)
+                    v[done] = 0.0
+                ep_return[done] = 0.0
+        self.obs = obs
+        last_value = self.critic(self.normalizer(obs).to(self.device))
+        batch = roll.finish(last_value, cfg["gamma"], cfg["lam"])
+        batch.obs = batch.obs.to(self.device)
+        stats = {"train/instabilities": float(instabilities)}
+        if done_returns:
+            rets = torch.cat(done_returns)
+            stats.update({"train/return_mean": rets.mean().item(), "train/return_std": rets.std().item(),
+                          "train/success_rate": torch.cat(successes).mean().item()})
+            stats.update({f"train/term/{k}": torch.cat(v).mean().item() for k, v in term_means.items()})
+        return batch, stats
+
+    # ------------------------------------------------------------------ update
+    def update(self, batch: Batch) -> dict[str, float]:
+        """Epochs of minibatch updates; returns the mean of every loss statistic."""
+        cfg = self.cfg
+        progress = min(self.frames / cfg["total_frames"], 1.0)
+        sums: dict[str, float] = {}
+        count = 0
+        for _ in range(cfg["epochs"]):
+            for mb in batch.minibatches(cfg["minibatch_size"], self.generator):
+                mean, std = self.policy.mean_std(mb.obs)
+                adv = mb.advantages
+                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                pi_loss, stats = self.objective(flat(mean), flat(std**2), flat(mb.actions), mb.log_probs,
+                                                flat(mb.means), flat(mb.variances), adv, progress)
+                v_loss = self._value_loss(self.critic(mb.obs), mb.values, mb.returns)
+                critic_loss = cfg["critic_coef"] * v_loss
+                if not (torch.isfinite(pi_loss) and torch.isfinite(critic_loss)):
+                    raise TrainingDiverged(f"non-finite loss at iteration {self.iteration + 1}: "
+                                           f"policy {pi_loss.item()}, critic {critic_loss.item()}")
+                stats["value_loss"] = v_loss.detach()
+                stats["actor_grad_norm"] = self._step(self.opt_actor, self.policy, pi_loss)
+                stats["critic_grad_norm"] = self._step(self.opt_critic, self.critic, critic_loss)
+                for k, v in stats.items():
+                    sums[k] = sums.get(k, 0.0) + float(v)
+                count += 1
+        return {f"loss/{k}": v / count for k, v in sums.items()}
+
+    def _value_loss(self, values, old_values, returns):
+        clip = self.cfg["value_clip"]
+        loss = (values - returns) ** 2
+        if clip:
+            clipped = old_values + (values - old_values).clamp(-clip, clip)
+            loss = torch.max(loss, (clipped - returns) ** 2)
+        return 0.5 * loss.mean()
+
+    def _step(self, opt: torch.optim.Optimizer, module: torch.nn.Module, loss: torch.Tensor) -> torch.Tensor:
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        max_norm = self.cfg["max_grad_norm"]
+        norm = torch.nn.utils.clip_grad_norm_(module.parameters(), max_norm if max_norm else math.inf)
+        opt.step()
+        return norm.detach()
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, num_envs: int | None = None, seed: int | None = None) -> dict[str, float]:
+        """Mean-action episodes on the fixed evaluation scenes (cfg["eval"], or the arguments)."""
+        ev = self.cfg["eval"]
+        num_envs = num_envs or ev["num_envs"]
+        seed = ev["seed"] if seed is None else seed
+        key = (num_envs, seed)
+        if self._eval_task is None or self._eval_task[0] != key:
+            opts = dict(self.cfg["task"].get("options") or {})
+            self._eval_task = (key, hepi.make(self.cfg["task"]["id"], num_envs, seed=seed, **opts))
+        return run_episodes(self._eval_task[1], self.policy, self.normalizer, str(self.device))
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue the run (see :mod:`hepi.rl.checkpoint`)."""
+        return copy.deepcopy({
+            "config": self.cfg,
+            "policy": self.policy.state_dict(),
+            "critic": self.critic.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+            "opt_actor": self.opt_actor.state_dict(),
+            "opt_critic": self.opt_critic.state_dict(),
+            "counters": {"iteration": self.iteration, "frames": self.frames, "elapsed": self.elapsed,
+                         "best_return": self.best_return},
+            "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state(),
+                    "task_before_reset": self._task_rng_before_reset},
+        })
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`state_dict`, including the task's scenes at the iteration boundary."""
+        self.policy.load_state_dict(state["policy"])
+        self.critic.load_state_dict(state["critic"])
+        self.normalizer.load_state_dict(state["normalizer"])
+        self.opt_actor.load_state_dict(state["opt_actor"])
+        self.opt_critic.load_state_dict(state["opt_critic"])
+        c = state["counters"]
+        self.iteration, self.frames, self.elapsed = c["iteration"], c["frames"], c["elapsed"]
+        self.best_return = c["best_return"]
+        checkpoint.set_global_rng_state(state["rng"]["global"])
+        self.generator.set_state(state["rng"]["sampler"])
+        rng = state["rng"]["task_before_reset"]
+        self._task_rng_before_reset = rng
+        if rng is not None:  # replay the automatic reset that ended the last iteration
+            task = self.task
+            task._rng.bit_generator.state = rng
+            task._reset_envs(task.all_ids)
+            task.episode_step = 0
+            self.obs = task.observe()
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, run_dir: str | Path | None = None,
+                        overrides: dict[str, Any] | None = None, progress: bool = True) -> Trainer:
+        """A trainer restored from ``path``; ``overrides`` are merged into the saved config."""
+        state = checkpoint.load(path)
+        cfg = OmegaConf.to_container(OmegaConf.merge(state["config"], overrides or {}))
+        trainer = cls(cfg, run_dir=run_dir, progress=progress)
+        trainer.load_state_dict(state)
+        return trainer
+
+    def save(self, name: str, state: dict[str, Any] | None = None) -> None:
+        checkpoint.save(self.run_dir / f"{name}.pt", state or self.state_dict())
+
+    # ------------------------------------------------------------------ the loop
+    def train(self) -> dict[str, float]:
+        """Train until ``total_frames``; returns the last logged scalars.
+
+        A NaN loss stops the run (TrainingDiverged) and keeps the last good checkpoint; Ctrl-C
+        writes the state after the last completed iteration to last.pt and re-raises.
+        """
+        if self.run_dir is None:
+            raise ValueError("run_dir is needed to train (checkpoints and logs)")
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg))
+        logger = Logger(self.run_dir, tensorboard=self.cfg.get("tensorboard", True))
+        logger.truncate(self.frames)  # a resumed run rewrites what followed its checkpoint
+        self._snapshot = self.state_dict()
+        scalars: dict[str, float] = {}
+        bar = _Progress(self.show_progress, self.cfg["total_frames"], self.frames)
+        try:
+            while self.frames < self.cfg["total_frames"]:
+                scalars = self._iteration()
+                logger.log(self.frames, scalars)
+                self._snapshot = self.state_dict()
+                finished = self.frames >= self.cfg["total_frames"]
+                if self.iteration % self.cfg["checkpoint_every"] == 0 or finished:
+                    self.save("last", self._snapshot)
+                if "eval/return_mean" in scalars and scalars["eval/return_mean"] > self.best_return:
+                    self.best_return = scalars["eval/return_mean"]
+                    self._snapshot["counters"]["best_return"] = self.best_return
+                    self.save("best", self._snapshot)
+                    self.save("last", self._snapshot)
+                bar.update(self.frames, scalars)
+        except KeyboardInterrupt:
+            self.save("last", self._snapshot)
+            print(f"\ninterrupted: saved {self.run_dir / 'last.pt'} "
+                  f"(iteration {self._snapshot['counters']['iteration']}); "
+                  f"continue with: hepi train resume={self.run_dir}")
+            raise
+        finally:
+            bar.close()
+            logger.close()
+        return scalars
+
+    def _iteration(self) -> dict[str, float]:
+        start = time.perf_counter()
+        batch, scalars = self.collect()
+        t_collect = time.perf_counter() - start
+        scalars.update(self.update(batch))
+        self.iteration += 1
+        self.frames += batch.size
+        dt = time.perf_counter() - start
+        self.elapsed += dt
+        scalars.update({"iteration": self.iteration, "time/elapsed_s": self.elapsed,
+                        "time/fps": batch.size / dt, "time/collect_fraction": t_collect / dt})
+        every = self.cfg["eval"]["every"]
+        if every and (self.iteration % every == 0 or self.frames >= self.cfg["total_frames"]):
+            scalars.update({f"eval/{k}": v for k, v in self.evaluate().items()})
+        return scalars
+
+
+class _Progress:
+    """A rich progress bar over frames (or nothing)."""
+
+    def __init__(self, enabled: bool, total: int, done: int) -> None:
+        self.bar = None
+        if enabled:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.bar = Progress(TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(),
+                                TimeElapsedColumn(), TextColumn("{task.description}"))
+            self.bar.start()
+            self.id = self.bar.add_task("", total=total, completed=done)
+
+    def update(self, frames: int, scalars: dict[str, float]) -> None:
+        if self.bar is None:
+            return
+        keys = ("train/return_mean", "train/success_rate", "eval/return_mean", "eval/success_rate")
+        parts = [f"{k.split('/')[0][0]}:{k.split('/')[-1]}={scalars[k]:.3g}" for k in keys if k in scalars]
+        self.bar.update(self.id, completed=frames, description=" ".join(parts))
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
