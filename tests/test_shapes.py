@@ -239,3 +239,41 @@ def test_hole_pieces_tile_the_plate_minus_the_dilated_outline(name, clearance):
     # and the true dilation (points within `clearance` of the outline) is inside the cut-out
     near = pts[dist_to(pts, shape.outline) < clearance]
     assert np.all(inside(near, hole))
+
+
+# --------------------------------------------------------------------------- in MuJoCo
+def _drop_scene(name: str, yaw: float, clearance: float) -> str:
+    """A free object above its plate (top at z = 0.04) on a floor (z = 0), yawed by `yaw` (rad)."""
+    shape = get_shape(name)
+    t = shape.thickness
+
+    def verts(poly, z0, z1):
+        return " ".join(f"{v:.9g}" for v in (shapes.extrude(poly, z1 - z0) + [0, 0, (z0 + z1) / 2]).ravel())
+
+    assets = [f'<mesh name="o{k}" vertex="{verts(p, -t / 2, t / 2)}"/>' for k, p in enumerate(shape.pieces)]
+    plate = shape.hole_pieces(clearance, 0.25)
+    assets += [f'<mesh name="h{k}" vertex="{verts(p, 0.0, t)}"/>' for k, p in enumerate(plate)]
+    obj = "".join(f'<geom type="mesh" mesh="o{k}" density="500"/>' for k in range(len(shape.pieces)))
+    holes = "".join(f'<geom type="mesh" mesh="h{k}"/>' for k in range(len(plate)))
+    return f"""<mujoco><compiler angle="radian"/><option timestep="0.002"/>
+      <asset>{''.join(assets)}</asset><worldbody><geom type="plane" size="1 1 0.1"/>{holes}
+      <body pos="0 0 {2 * t:.6g}" euler="0 0 {yaw:.6g}"><freejoint/>{obj}</body>
+    </worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize("name", INSERTION_SHAPES)
+def test_object_drops_through_its_hole_only_when_aligned(name):
+    mujoco = pytest.importorskip("mujoco")
+    shape = get_shape(name)
+    rest = {}
+    for yaw in (0.0, 0.5):
+        model = mujoco.MjModel.from_xml_string(_drop_scene(name, yaw, clearance=0.004))
+        data = mujoco.MjData(model)
+        # MuJoCo's mass of the object's convex meshes: density x area x thickness if the pieces tile
+        assert np.isclose(model.body_mass[1], 500 * shape.area * shape.thickness, rtol=1e-6)
+        for _ in range(400):
+            mujoco.mj_step(model, data)
+        rest[yaw] = data.qpos[2]
+    t = shape.thickness
+    assert abs(rest[0.0] - t / 2) < 2e-3, "aligned object must fall through the cut-out onto the floor"
+    assert abs(rest[0.5] - 3 * t / 2) < 2e-3, "misaligned object must rest on the plate"
