@@ -40,6 +40,10 @@ GHOST_RGBA = "0.2 0.8 0.3 0.35"
 TYPE_SCALARS = ("type_obj", "type_act")
 NO_CONTACT = 'contype="0" conaffinity="0"'
 PAD_GEOM = f'{NO_CONTACT} rgba="0 0 0 0" mass="0"'
+# Padding slots of a colliding geom set: MuJoCo's bounding-volume tree (MjData) counts every geom
+# with a non-zero contype or conaffinity, so these keep contype 2 but match nothing (conaffinity 0,
+# real geoms use contype = conaffinity = 1).
+PAD_COLLIDER = 'contype="2" conaffinity="0" rgba="0 0 0 0" mass="0"'
 PLANAR_JOINTS = (("x", "slide", "1 0 0"), ("y", "slide", "0 1 0"), ("yaw", "hinge", "0 0 1"))
 SPATIAL_JOINTS = (*PLANAR_JOINTS[:2], ("z", "slide", "0 0 1"), PLANAR_JOINTS[2])
 
@@ -79,7 +83,8 @@ def scene_xml(name: str, shape, slots: int, k: int, joints: str, actuators: str,
     """
     t = shape.thickness
     obj_attrs = f'rgba="{OBJECT_RGBA}" ' + ('contype="1" conaffinity="1"' if contact else NO_CONTACT)
-    assets, geoms = piece_geoms("obj", shape.pieces, slots, k, -t / 2, t / 2, obj_attrs, PAD_GEOM)
+    pad = PAD_COLLIDER if contact else PAD_GEOM
+    assets, geoms = piece_geoms("obj", shape.pieces, slots, k, -t / 2, t / 2, obj_attrs, pad)
     g_assets, g_geoms = piece_geoms(
         "goal", shape.pieces, slots, k, -t / 2, t / 2, f'rgba="{GHOST_RGBA}" {NO_CONTACT}', PAD_GEOM
     )

@@ -92,9 +92,7 @@ class RigidSliding(RigidTask):
         pos, quat = self.object_pose()
         if self.yaw_rule == "heading":
             return quat_to_mat(quat)[:, :, 0]
-        r = pos - self.goal_pos
-        r[:, 2] = 0.0
-        return r
+        return pos - self.goal_pos
 
     def sample_scenes(self, ids: np.ndarray, rng: np.random.Generator) -> None:
         n = len(ids)

@@ -47,7 +47,26 @@ def sliding_policy(task) -> Callable[[Graph], torch.Tensor]:
     return policy
 
 
-POLICIES: dict[str, Callable] = {"rigid-sliding": sliding_policy}
+def insertion_policy(task) -> Callable[[Graph], torch.Tensor]:
+    """Rigid-Insertion: align x, y and yaw at a safe height above the plate, then descend."""
+    from hepi.tasks.rigid_insertion import INSERT_TOLERANCE
+
+    def policy(obs: Graph) -> torch.Tensor:
+        pos, quat = task.object_pose()
+        xy_err = task.goal_pos[:, :2] - pos[:, :2]
+        yaw_err = wrap_angle(_yaw_of(task.goal_quat) - _yaw_of(quat))
+        tol_xy, tol_yaw = INSERT_TOLERANCE
+        aligned = (np.linalg.norm(xy_err, axis=1) < tol_xy) & (np.abs(yaw_err) < tol_yaw)
+        z_target = np.where(aligned, task.goal_pos[:, 2], task.thickness + 0.02)
+        v = np.concatenate([K_POS * xy_err, K_POS * (z_target - pos[:, 2])[:, None]], axis=1)
+        v2 = _yaw_vector(task, K_YAW * yaw_err)
+        act = np.stack([v, v2], axis=1)[:, None]
+        return torch.from_numpy(np.clip(act, -1, 1).astype(np.float32))
+
+    return policy
+
+
+POLICIES: dict[str, Callable] = {"rigid-sliding": sliding_policy, "rigid-insertion": insertion_policy}
 
 
 def scripted_policy(task) -> Callable[[Graph], torch.Tensor]:
