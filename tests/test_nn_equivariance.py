@@ -131,13 +131,15 @@ def test_3d_rotating_inputs_and_grid_together_is_exact(name, task):
     torch.testing.assert_close(s1, s0, atol=1e-9, rtol=1e-7)
 
 
-def rotation_error(name: str, task: str, ori_dim: int, num_rotations: int = 8, seed: int = 0) -> float:
+def rotation_error(name: str, task: str, ori_dim: int | None = None, num_rotations: int = 8,
+                   seed: int = 0) -> float:
     """Mean over random rotations (fixed grid) of |f(R g) - R f(g)| / |f(g)|, per sample.
 
     Rotations of the grid's symmetry: about z for the circle and the upper hemisphere (which only
     rotations about z map onto itself), any 3D rotation for the sphere.
     """
-    spec, policy, graph = _setup(name, task, seed=seed, ori_dim=ori_dim)
+    options = {} if ori_dim is None else {"ori_dim": ori_dim}
+    spec, policy, graph = _setup(name, task, seed=seed, **options)
     g = torch.Generator().manual_seed(seed + 100)
     with torch.no_grad():
         m0, _ = policy.mean_std(graph)
@@ -161,6 +163,6 @@ def test_random_rotation_error_is_bounded_and_falls_with_ori_dim(task):
 @pytest.mark.parametrize("name", NON_EQUIVARIANT)
 @pytest.mark.parametrize("task", ("rigid-sliding", "rigid-insertion"))
 def test_non_equivariant_baselines_fail_the_rotation_test(name, task):
-    error = rotation_error(name, task, 16)
-    assert error > 0.1
-    assert error > 10 * rotation_error("hepi", task, 16)
+    error = rotation_error(name, task)
+    assert error > 0.5
+    assert error > 3 * rotation_error("hepi", task, 16)

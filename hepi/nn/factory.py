@@ -14,6 +14,11 @@ POLICIES: dict[str, tuple[str, dict]] = {
     "hepi": ("hepi.nn.hepi:HEPi", {}),
     "hepi-attention": ("hepi.nn.hepi:HEPi", {"heads": 2}),
     "vn-local": ("hepi.nn.hepi:HEPi", {"vn_k": 3}),
+    "empn": ("hepi.nn.empn:EMPN", {}),
+    "empn-attention": ("hepi.nn.empn:EMPN", {"heads": 2}),
+    "transformer": ("hepi.nn.transformer:Transformer", {}),
+    "gnn": ("hepi.nn.gnn:GNN", {}),
+    "heterognn": ("hepi.nn.gnn:GNN", {"hetero": True}),
 }
 
 
