@@ -88,40 +88,6 @@ def distance_to_boundary(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
 
 
-def is_convex(poly: np.ndarray) -> bool:
-    """True if polygon [P, 2] is strictly convex and counter-clockwise."""
-    d = np.roll(poly, -1, axis=0) - poly
-    cross = d[:, 0] * np.roll(d, -1, axis=0)[:, 1] - d[:, 1] * np.roll(d, -1, axis=0)[:, 0]
-    return bool(np.all(cross > _EPS) and polygon_area(poly) > 0)
-
-
-def is_simple(poly: np.ndarray) -> bool:
-    """True if no two non-adjacent edges of polygon [P, 2] touch or cross."""
-    p = len(poly)
-    a, b = poly, np.roll(poly, -1, axis=0)
-
-    def orient(p0, p1, p2):
-        return (p1[..., 0] - p0[..., 0]) * (p2[..., 1] - p0[..., 1]) - (p1[..., 1] - p0[..., 1]) * (
-            p2[..., 0] - p0[..., 0]
-        )
-
-    ai, bi, aj, bj = a[:, None], b[:, None], a[None], b[None]
-    o1, o2 = orient(ai, bi, aj), orient(ai, bi, bj)
-    o3, o4 = orient(aj, bj, ai), orient(aj, bj, bi)
-
-    def on_segment(o, p0, p1, q):  # q collinear with p0-p1 and within its bounding box
-        lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
-        return (np.abs(o) <= _EPS) & np.all((q >= lo - _EPS) & (q <= hi + _EPS), axis=-1)
-
-    proper = (o1 * o2 < 0) & (o3 * o4 < 0)
-    touch = (on_segment(o1, ai, bi, aj) | on_segment(o2, ai, bi, bj) | on_segment(o3, aj, bj, ai)
-             | on_segment(o4, aj, bj, bi))
-    cross = proper | touch
-    i, j = np.meshgrid(np.arange(p), np.arange(p), indexing="ij")
-    adjacent = (i == j) | ((i + 1) % p == j) | ((j + 1) % p == i)
-    return not bool(np.any(cross & ~adjacent))
-
-
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Counter-clockwise convex hull [H, 2] of points [M, 2], collinear points dropped."""
     pts = sorted({(float(x), float(y)) for x, y in points})
@@ -148,10 +114,10 @@ def extrude(poly: np.ndarray, thickness: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- convex decomposition
-def _trapezoids(rings: list[np.ndarray]) -> list[np.ndarray]:
-    """Slab decomposition of the even-odd region of `rings` into CCW trapezoids [4, 2] (horizontal slabs)."""
-    a = np.concatenate(rings)
-    b = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
+def _trapezoids(poly: np.ndarray) -> list[np.ndarray]:
+    """Slab decomposition of simple polygon `poly` [P, 2] into CCW trapezoids [4, 2]: a horizontal
+    cut through every vertex; in each slab the edges crossing it bound the inside intervals."""
+    a, b = poly, np.roll(poly, -1, axis=0)
     levels = np.unique(a[:, 1])
     out = []
     for y0, y1 in zip(levels[:-1], levels[1:], strict=True):
@@ -198,16 +164,15 @@ def _merge_convex(pieces: list[np.ndarray]) -> list[np.ndarray]:
     return list(live.values())
 
 
-def convex_decomposition(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> tuple[np.ndarray, ...]:
-    """Convex CCW pieces tiling polygon `outer` [P, 2] minus the `holes` (each [H, 2], inside `outer`).
+def convex_decomposition(poly: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Convex CCW pieces [Q_i, 2] tiling simple polygon `poly` [P, 2].
 
     Horizontal and vertical slab decompositions are both merged; the one with fewer pieces wins.
     """
-    rings = [outer, *holes]
     best = None
     for swap in (False, True):
         perm = [1, 0] if swap else [0, 1]
-        pieces = _merge_convex(_trapezoids([r[:, perm] for r in rings]))
+        pieces = _merge_convex(_trapezoids(poly[:, perm]))
         pieces = [p[::-1][:, perm] if swap else p for p in pieces]  # a swap mirrors: restore CCW
         if best is None or len(pieces) < len(best):
             best = pieces
