@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from hepi.graph import Graph
-from hepi.tasks.rigid import quat_to_mat, wrap_angle
+from hepi.tasks.rigid import quat_conj, quat_mul, quat_rotvec, quat_to_mat, wrap_angle
 
 K_POS = 4.0  # 1/s, proportional gain on position error
 K_YAW = 4.0  # 1/s, proportional gain on yaw error
@@ -66,7 +66,29 @@ def insertion_policy(task) -> Callable[[Graph], torch.Tensor]:
     return policy
 
 
-POLICIES: dict[str, Callable] = {"rigid-sliding": sliding_policy, "rigid-insertion": insertion_policy}
+def two_agents_policy(task) -> Callable[[Graph], torch.Tensor]:
+    """Rigid-Insertion-Two-Agents: each actuator follows the velocity field of one rigid motion
+    (P-control of position and of the rotation vector) at its grip point, plus a pull towards
+    that point; scaled down as a whole to fit [-1, 1]."""
+
+    def policy(obs: Graph) -> torch.Tensor:
+        pos, quat = task.object_pose()
+        v = K_POS * (task.goal_pos - pos)
+        omega = K_YAW * quat_rotvec(quat_mul(task.goal_quat, quat_conj(quat)))
+        lever = np.einsum("bij,gj->bgi", quat_to_mat(quat), task.grip_body)  # grip points - centre
+        vel = v[:, None] + np.cross(omega[:, None], lever)  # [B, 2, 3]
+        vel += K_POS * (pos[:, None] + lever - task.actuator_pos())  # close the constraint's give
+        scale = np.maximum(1.0, np.abs(vel).max(axis=(1, 2), keepdims=True))
+        return torch.from_numpy((vel / scale)[:, :, None].astype(np.float32))
+
+    return policy
+
+
+POLICIES: dict[str, Callable] = {
+    "rigid-sliding": sliding_policy,
+    "rigid-insertion": insertion_policy,
+    "rigid-insertion-two-agents": two_agents_policy,
+}
 
 
 def scripted_policy(task) -> Callable[[Graph], torch.Tensor]:
