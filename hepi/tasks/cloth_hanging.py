@@ -40,14 +40,14 @@ HOLE_RANGE = (4, 11)  # grid index range of hole centres (inclusive): offsets wi
 HOLE_SEED = 2025
 N_HOLES = 40
 N_HOLE_NODES = 10  # policy object nodes: the particles nearest the hole centre
-CLOTH_MASS = 1.0  # kg
-YOUNG = 1e8  # Pa
+CLOTH_MASS = 0.5  # kg
+YOUNG = 1e9  # Pa
 POISSON = 0.2
 THICKNESS = 0.001  # m (elastic thickness; collision radius below)
 CLOTH_RADIUS = 0.005  # m
-VERTEX_DAMPING = 0.05  # N s / m per vertex dof (air drag)
-GRIPPER_KV = 1.0  # N s / m
-GRIPPER_FORCE = 2.0  # N per axis
+VERTEX_DAMPING = 0.005  # N s / m per vertex dof (air drag)
+GRIPPER_KV = 5.0  # N s / m
+GRIPPER_FORCE = 1.0  # N per axis
 CONTACT_MARGIN = 0.02  # m
 SOLREF = "0.002 1"
 SOLIMP = "0.95 0.999 0.001"
@@ -226,8 +226,12 @@ class ClothHanging(BatchedTask):
         self.ring = np.stack([m["ring"] for m in meshes])  # [H, 4]
         self.hole_centre_rest = np.stack([m["centre"] for m in meshes])  # [H, 3]
         model = self.model
-        self.edges = model.flex_edge.copy()  # [E, 2], the same topology for every hole
-        ends = self.rest[:, self.edges[:, 0]] - self.rest[:, self.edges[:, 1]]
+        # every hole has the same number of edges and triangles, but its own vertex numbering
+        self.edges = np.stack([m.flex_edge.copy() for m in self.hole_models])  # [H, E, 2]
+        self.triangles = np.stack([m["triangles"] for m in meshes])  # [H, T, 3]
+        ends = np.take_along_axis(self.rest, self.edges[..., 0:1], 1) - np.take_along_axis(
+            self.rest, self.edges[..., 1:2], 1
+        )
         self.edge_rest = np.linalg.norm(ends, axis=-1)  # [H, E]
         self.n_particles = self.rest.shape[1]
         self.gripper_ctrl = np.array([model.actuator(f"g{g}{a}").id for g in range(4) for a in "xyz"])
@@ -348,8 +352,9 @@ class ClothHanging(BatchedTask):
     def edge_strain(self, pos: np.ndarray | None = None) -> np.ndarray:
         """[B, E] relative length change (l - l0) / l0 of every cloth edge."""
         pos = self.particle_positions() if pos is None else pos
-        length = np.linalg.norm(pos[:, self.edges[:, 0]] - pos[:, self.edges[:, 1]], axis=-1)
-        return length / self.edge_rest[self.env_hole] - 1.0
+        edges = self.edges[self.env_hole]  # [B, E, 2]
+        vec = np.take_along_axis(pos, edges[..., 0:1], 1) - np.take_along_axis(pos, edges[..., 1:2], 1)
+        return np.linalg.norm(vec, axis=-1) / self.edge_rest[self.env_hole] - 1.0
 
     def alignment(self, pos: np.ndarray | None = None) -> np.ndarray:
         """[B] |cos| of the angle between the hole's normal and the beam axis."""

@@ -43,7 +43,42 @@ def rope_closing_action(task) -> torch.Tensor:
     return torch.from_numpy(vel[:, :, None] / task.ACTION_SCALE).float()
 
 
-CONTROLLERS = {"rope-closing": rope_closing_action}
+# cloth-hanging: carry the cloth rigidly so the hole's normal lines up with the beam, first to a
+# point on the beam's axis beyond its end, then along the axis onto the beam's centre
+CH_GAIN = 3.0  # 1/s, corner position error -> corner velocity
+CH_PRE = 0.6  # m, approach point on the axis, beyond the beam's half-length (0.3)
+CH_LATERAL_TOL = 0.05  # m, the hole is on the axis line when closer than this
+CH_SPEED = 2.0  # m/s, corner speed limit
+
+
+def cloth_hanging_action(task) -> torch.Tensor:
+    """Corner velocities that move the cloth, as a rigid sheet, onto the beam through its hole."""
+    pos = task.particle_positions()
+    centre = task.hole_centre(pos)
+    normal = task.hole_normal(pos)
+    axis = task.hanger_axis
+    hanger = task.hanger_centre()
+    n_star = np.where(((normal * axis).sum(-1) >= 0)[:, None], axis, -axis)
+    corners = task.corner_positions(pos)
+    e1 = corners[:, 1] - corners[:, 0]
+    e1 -= (e1 * n_star).sum(-1, keepdims=True) * n_star
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True) + 1e-9
+    e2 = np.cross(e1, n_star)
+    rel = centre - hanger
+    along = (rel * axis).sum(-1)
+    lateral = np.linalg.norm(rel - along[:, None] * axis, axis=-1)
+    side = np.where(along >= 0, 1.0, -1.0)
+    target = np.where((lateral > CH_LATERAL_TOL)[:, None], hanger + (side * CH_PRE)[:, None] * axis, hanger)
+    rest_corners = np.take_along_axis(task.rest[task.env_hole], task.corner_ids[task.env_hole][..., None], 1)
+    d = rest_corners - task.hole_centre_rest[task.env_hole][:, None]  # [B, 4, 3], in the x-z plane
+    desired = target[:, None] + d[..., :1] * e1[:, None] + d[..., 2:3] * e2[:, None]
+    vel = CH_GAIN * (desired - corners)
+    speed = np.linalg.norm(vel, axis=-1, keepdims=True)
+    vel *= np.minimum(1.0, CH_SPEED / (speed + 1e-9))
+    return torch.from_numpy(vel[:, :, None] / task.ACTION_SCALE).float()
+
+
+CONTROLLERS = {"rope-closing": rope_closing_action, "cloth-hanging": cloth_hanging_action}
 
 
 def run_scripted(task, episodes: int | None = None) -> dict[str, float]:

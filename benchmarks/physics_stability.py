@@ -1,0 +1,146 @@
+"""Physics stability of the deformable tasks under random full-magnitude actions.
+
+Every action component is +-1 (the clamp's limit), each resampled with probability 0.2 per env
+step, so grippers travel at full speed in random directions for several steps at a time. Per env
+step the script counts physics blow-ups (the engine's resets), non-finite observations, rope
+length change (rope tasks), cloth edge strain, and tunnelling: a rope centreline inside the
+cylinder deeper than the rope's radius (rope-closing: the rope overlaps the solid by more than
+its own thickness) or the beam's axis piercing a cloth triangle (cloth-hanging).
+
+    python benchmarks/physics_stability.py                    # 1000 episodes per task
+    python benchmarks/physics_stability.py --episodes 64 --tasks rope-closing   # quick check
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from rich.progress import Progress
+
+import hepi
+from hepi.tasks.rope import ROPE_RADIUS
+
+RESAMPLE_P = 0.2
+RESULTS = Path(__file__).parent / "results" / "physics_stability.json"
+TASKS = ("rope-closing", "rope-shaping", "cloth-hanging")
+
+
+def rope_checks(task) -> dict[str, np.ndarray]:
+    """Per env: relative rope length change and, with a cylinder, centreline depth inside it."""
+    out = {"length_change": np.abs(task.rope_length() / task.LENGTH - 1.0)}
+    if hasattr(task, "cylinder_centre"):
+        from hepi.tasks.rope_closing import CYLINDER_RADIUS
+
+        pos = task.rope_positions()
+        t = np.linspace(0.0, 1.0, 5)[None, None, :, None]
+        pts = pos[:, :-1, None] + t * np.diff(pos, axis=1)[:, :, None]  # points along each edge
+        dist = np.linalg.norm(pts - task.cylinder_centre()[:, None, None], axis=-1).min(axis=(1, 2))
+        out["depth_in_obstacle"] = CYLINDER_RADIUS - dist  # > 0: the centreline is inside
+    return out
+
+
+def segment_hits_triangles(p0: np.ndarray, p1: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """[B] whether the segment p0 -> p1 ([B, 3]) crosses any triangle of tri [B, T, 3, 3]."""
+    d = (p1 - p0)[:, None]
+    e1, e2 = tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0]
+    h = np.cross(d, e2)
+    det = (e1 * h).sum(-1)
+    ok = np.abs(det) > 1e-12
+    inv = 1.0 / np.where(ok, det, 1.0)
+    s = p0[:, None] - tri[:, :, 0]
+    u = (s * h).sum(-1) * inv
+    q = np.cross(s, e1)
+    v = (d * q).sum(-1) * inv
+    t = (e2 * q).sum(-1) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+    return hit.any(axis=1)
+
+
+def cloth_checks(task) -> dict[str, np.ndarray]:
+    """Per env: the largest |edge strain| and whether the beam's axis pierces the fabric."""
+    from hepi.tasks.cloth_hanging import HANGER_HALF_LENGTH
+
+    pos = task.particle_positions()
+    tri_ids = task.triangles[task.env_hole]  # [B, T, 3]
+    tri = np.take_along_axis(pos[:, None], tri_ids[..., None], axis=2)  # [B, T, 3, 3]
+    half = HANGER_HALF_LENGTH * task.hanger_axis
+    pierced = segment_hits_triangles(task.hanger_centre() - half, task.hanger_centre() + half, tri)
+    return {"edge_strain": np.abs(task.edge_strain(pos)).max(axis=1), "tunnelled": pierced.astype(float)}
+
+
+def run_task(task_id: str, episodes: int, num_envs: int, seed: int, progress: Progress) -> dict:
+    task = hepi.make(task_id, num_envs=num_envs, seed=seed)
+    checks = cloth_checks if task_id == "cloth-hanging" else rope_checks
+    rng = np.random.default_rng(seed)
+    rounds = -(-episodes // num_envs)
+    bar = progress.add_task(task_id, total=rounds * task.HORIZON)
+    worst: dict[str, float] = {}
+    tunnelled_eps = 0
+    nonfinite = 0
+    samples: dict[str, list[np.ndarray]] = {}
+    task.reset()
+    start = time.perf_counter()
+    for _ in range(rounds):
+        action = rng.choice([-1.0, 1.0], size=(num_envs, *task.action_shape))
+        tunnelled = np.zeros(num_envs, dtype=bool)
+        for _ in range(task.HORIZON):
+            flip = rng.random(action.shape) < RESAMPLE_P
+            action = np.where(flip, rng.choice([-1.0, 1.0], size=action.shape), action)
+            values = checks(task)  # state before the step (the last step's state is checked below)
+            obs, reward, _, _ = task.step(torch.from_numpy(action).float())
+            nonfinite += int((~torch.isfinite(obs.obj.pos)).any() or (~torch.isfinite(reward)).any())
+            for key, value in values.items():
+                samples.setdefault(key, []).append(value)
+                worst[key] = max(worst.get(key, -np.inf), float(value.max()))
+            if "depth_in_obstacle" in values:
+                tunnelled |= values["depth_in_obstacle"] > ROPE_RADIUS
+            if "tunnelled" in values:
+                tunnelled |= values["tunnelled"] > 0
+            progress.advance(bar)
+        tunnelled_eps += int(tunnelled.sum())
+    seconds = time.perf_counter() - start
+    result = {
+        "episodes": rounds * num_envs,
+        "num_envs": num_envs,
+        "physics_steps_per_episode": (task.HORIZON + task.WARMUP) * task.DECIMATION,
+        "instabilities": int(task.total_instabilities),
+        "nonfinite_steps": nonfinite,
+        "tunnelled_episodes": tunnelled_eps,
+        "seconds": round(seconds, 1),
+    }
+    for key, vals in samples.items():
+        allv = np.concatenate(vals)
+        result[f"{key}_max"] = round(worst[key], 5)
+        result[f"{key}_p99"] = round(float(np.percentile(allv, 99)), 5)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=1000, help="episodes per task (default 1000)")
+    parser.add_argument("--num-envs", type=int, default=200, help="envs stepped together (default 200)")
+    parser.add_argument("--tasks", nargs="+", default=[t for t in TASKS if t in hepi.list_tasks()])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=RESULTS, help="JSON file (merged per task)")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(2)
+    results = json.loads(args.out.read_text()) if args.out.exists() else {}
+    with Progress() as progress:
+        for task_id in args.tasks:
+            n = min(args.num_envs, args.episodes)
+            results[task_id] = run_task(task_id, args.episodes, n, args.seed, progress)
+            results[task_id]["machine"] = f"{platform.machine()}, {platform.processor() or 'cpu'}"
+            print(task_id, json.dumps(results[task_id]))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
