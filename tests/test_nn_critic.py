@@ -11,6 +11,15 @@ from hepi.nn.critic import invariant_features
 from hepi.nn.synthetic import SPECS, random_graph
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    """Tiny graphs: one intra-op thread is faster, and immune to a busy second core."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def _critic_graph(graph: Graph, critic: NodeSet) -> Graph:
     return Graph(graph.obj, graph.act, critic, graph.edges)
 

@@ -16,6 +16,15 @@ TASKS_3D = ("rigid-insertion", "rigid-insertion-two-agents", "cloth-hanging")
 B = 4
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    """Tiny graphs: one intra-op thread is faster, and immune to a busy second core."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def _map_nodes(graph: Graph, fn) -> Graph:
     return Graph(*(fn(getattr(graph, s)) for s in ("obj", "act", "critic")), dict(graph.edges))
 
@@ -36,12 +45,12 @@ def _rot_3d(g: torch.Generator) -> torch.Tensor:
     return q * torch.det(q)  # proper rotation
 
 
-def _setup(name: str, task: str, seed: int = 0, **options):
+def _setup(name: str, task: str, seed: int = 0, dtype: torch.dtype = torch.float64, **options):
     torch.manual_seed(seed)
     spec = SPECS[task]
-    policy = make_policy(name, spec, **options).double()
+    policy = make_policy(name, spec, **options).to(dtype)
     graph = _map_nodes(random_graph(spec, B, seed=seed), lambda n: NodeSet(
-        n.pos.double(), n.vec.double(), n.scalar.double(), n.mask))
+        n.pos.to(dtype), n.vec.to(dtype), n.scalar.to(dtype), n.mask))
     return spec, policy, graph
 
 
@@ -139,15 +148,16 @@ def rotation_error(name: str, task: str, ori_dim: int | None = None, num_rotatio
     rotations about z map onto itself), any 3D rotation for the sphere.
     """
     options = {} if ori_dim is None else {"ori_dim": ori_dim}
-    spec, policy, graph = _setup(name, task, seed=seed, **options)
+    spec, policy, graph = _setup(name, task, seed=seed, dtype=torch.float32, **options)
     g = torch.Generator().manual_seed(seed + 100)
     with torch.no_grad():
         m0, _ = policy.mean_std(graph)
     errors = []
     for _ in range(num_rotations):
         R = _rot_3d(g) if spec.grid == "sphere" else _rot_z(float(torch.rand((), generator=g)) * 2 * math.pi)
+        R = R.float()
         with torch.no_grad():
-            m1, _ = policy.mean_std(_transform(graph, R, torch.zeros(3, dtype=torch.float64)))
+            m1, _ = policy.mean_std(_transform(graph, R, torch.zeros(3)))
         diff = (m1 - _rotate_action(m0, R)).flatten(1).norm(dim=1)
         errors.append((diff / m0.flatten(1).norm(dim=1)).mean())
     return float(torch.stack(errors).mean())

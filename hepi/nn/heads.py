@@ -8,6 +8,7 @@ from torch import Tensor, nn
 from torch.distributions import Independent, Normal
 
 from hepi.graph import Graph
+from hepi.nn.inputs import check_spec
 from hepi.tasks.spec import TaskSpec
 
 INIT_STD = 1.0
@@ -44,6 +45,7 @@ class GaussianPolicy(nn.Module):
 
     def __init__(self, spec: TaskSpec):
         super().__init__()
+        check_spec(spec)
         self.spec = spec
 
     def mean_std(self, graph: Graph) -> tuple[Tensor, Tensor]:

@@ -44,8 +44,8 @@ class HEPi(GaussianPolicy):
         def kernel() -> Kernel:
             return Kernel(spec.dim, degree, hidden, hidden)
 
-        def block() -> ConvNeXtBlock:
-            return ConvNeXtBlock(hidden, hidden, widening, heads)
+        def block(attention: bool = True) -> ConvNeXtBlock:
+            return ConvNeXtBlock(hidden, hidden, widening, heads if attention else 0)
 
         self.embed_obj = nn.Linear(len(spec.obj_scalar) + len(spec.obj_vec), hidden, bias=False)
         self.embed_act = nn.Linear(len(spec.act_scalar) + len(spec.act_vec), hidden, bias=False)
@@ -53,7 +53,8 @@ class HEPi(GaussianPolicy):
         self.obj_layers = nn.ModuleList(block() for _ in range(num_layers - 1))
         # one actuator has no actuator neighbours: the local update would only learn a constant
         self.act_kernel = kernel() if spec.num_act > 1 else None
-        self.act_local = block() if spec.num_act > 1 else None
+        # with two actuators each has one neighbour: attention weights would be constant 1
+        self.act_local = block(spec.num_act > 2) if spec.num_act > 1 else None
         self.global_kernel = kernel()
         self.act_global = block()
         self.readout = nn.Linear(hidden, 2 * n_vec)

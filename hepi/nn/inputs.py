@@ -11,6 +11,25 @@ from hepi.tasks.spec import TaskSpec
 NODE_SETS = ("obj", "act", "critic")
 
 
+GRID_OF_DIM = {2: ("circle",), 3: ("sphere", "hemisphere")}
+
+
+def check_spec(spec: TaskSpec) -> None:
+    """Raise ValueError naming the field if a policy cannot serve ``spec``."""
+    if spec.dim not in GRID_OF_DIM:
+        raise ValueError(f"spec.dim: {spec.dim} is not supported; allowed: 2, 3")
+    if spec.grid not in GRID_OF_DIM[spec.dim]:
+        raise ValueError(f"spec.grid: {spec.grid!r} does not fit dim {spec.dim}; "
+                         f"allowed: {GRID_OF_DIM[spec.dim]}")
+    A, n_vec, dim = spec.action_shape
+    if dim != spec.dim or A != spec.num_act or n_vec < 1:
+        raise ValueError(f"spec.action_shape: {spec.action_shape} must be "
+                         f"(num_act={spec.num_act}, n_vec >= 1, dim={spec.dim})")
+    if spec.num_act < 1 or spec.num_obj < 1:
+        raise ValueError(f"spec.num_act / spec.num_obj: policies need at least one actuator and one object "
+                         f"node, got {spec.num_act} / {spec.num_obj}")
+
+
 def check_graph(graph: Graph, spec: TaskSpec, like: Tensor,
                 node_sets: tuple[str, ...] = ("obj", "act")) -> None:
     """Raise ValueError naming the field if ``graph`` does not fit ``spec`` or ``like``'s dtype/device.
