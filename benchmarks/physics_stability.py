@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=RESULTS, help="JSON file (merged per task)")
     args = parser.parse_args(argv)
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # the graphs are tiny; more threads only contend
     results = json.loads(args.out.read_text()) if args.out.exists() else {}
     with Progress() as progress:
         for task_id in args.tasks:
