@@ -1,6 +1,6 @@
 # @package _global_
 # Sized for a 2-core laptop CPU; per-task values in preset/cpu/<task>.yaml.
-threads: 2
+threads: 1              # torch threads; 1 is fastest when the 2 cores are shared
 eval:
   every: 5
   num_envs: 100

@@ -1,0 +1,4 @@
+name: empn-attention
+options:
+  ori_dim: 16
+  hidden: 64

@@ -1,0 +1,3 @@
+name: gnn
+options:
+  hidden: 64

@@ -1,0 +1,3 @@
+name: heterognn
+options:
+  hidden: 64

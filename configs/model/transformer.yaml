@@ -1,0 +1,3 @@
+name: transformer
+options:
+  hidden: 64

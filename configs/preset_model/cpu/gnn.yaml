@@ -1,0 +1,4 @@
+# gnn at CPU size
+model:
+  options:
+    hidden: 32

@@ -1,0 +1,4 @@
+# heterognn at CPU size
+model:
+  options:
+    hidden: 32

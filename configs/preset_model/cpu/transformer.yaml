@@ -1,0 +1,4 @@
+# transformer at CPU size
+model:
+  options:
+    hidden: 32

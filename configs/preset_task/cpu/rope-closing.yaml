@@ -1,0 +1,12 @@
+# Rope-Closing on a 2-core CPU: 16 envs x 200 steps = 3200 frames per batch.
+num_envs: 16
+rollout_steps: 200
+total_frames: 400000
+minibatch_size: 200
+epochs: 5
+max_grad_norm: 1.0
+eval:
+  num_envs: 16
+algo:
+  trust_region_coef: 4.0
+  cov_bound: 0.001

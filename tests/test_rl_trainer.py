@@ -1,0 +1,102 @@
+"""End-to-end trainer checks on a tiny rigid-sliding config (real MuJoCo task, real HEPi):
+exact resume after an interruption, NaN handling, eval.json, CLI errors."""
+
+import json
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from hepi.eval import evaluate
+from hepi.rl import train_cli
+from hepi.rl.logger import read_log
+from hepi.rl.trainer import Trainer, TrainingDiverged
+
+TINY = ["preset=cpu", "num_envs=3", "rollout_steps=100", "epochs=1", "minibatch_size=150",
+        "model.options.ori_dim=4", "model.options.hidden=8", "critic.hidden=16", "eval.every=2",
+        "eval.num_envs=2", "tensorboard=false", "total_frames=900"]
+
+
+def _cfg(*overrides):
+    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=[*TINY, *overrides])
+    cfg = OmegaConf.to_container(cfg)
+    cfg.pop("hydra", None)
+    return cfg
+
+
+class _InterruptedTrainer(Trainer):
+    """Ctrl-C in the middle of iteration 3, after its collection."""
+
+    def update(self, batch):
+        if self.iteration == 2:
+            raise KeyboardInterrupt
+        return super().update(batch)
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("full")
+    trainer = Trainer(_cfg(), run_dir=run_dir, progress=False)
+    trainer.train()
+    return trainer, run_dir
+
+
+def test_interrupted_and_resumed_run_matches_uninterrupted(full_run, tmp_path):
+    full, full_dir = full_run
+    run_dir = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        _InterruptedTrainer(_cfg(), run_dir=run_dir, progress=False).train()
+    resumed = Trainer.from_checkpoint(run_dir / "last.pt", run_dir=run_dir, progress=False)
+    assert resumed.iteration == 2 and resumed.frames == 600
+    resumed.train()
+    assert resumed.iteration == full.iteration == 3
+    for a, b in zip(full.policy.state_dict().values(), resumed.policy.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    for a, b in zip(full.critic.state_dict().values(), resumed.critic.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    log_full, log_resumed = read_log(full_dir), read_log(run_dir)
+    assert [r["frames"] for r in log_resumed] == [300, 600, 900]
+    for key in ("train/return_mean", "eval/return_mean", "loss/value_loss"):
+        assert [r.get(key) for r in log_full] == [r.get(key) for r in log_resumed]
+    # the run learned something: parameters moved from their initialization
+    fresh = Trainer(_cfg(), progress=False)
+    moved = [not torch.equal(a, b) for a, b in zip(fresh.policy.state_dict().values(),
+                                                   full.policy.state_dict().values(), strict=True)]
+    assert any(moved)
+
+
+def test_eval_writes_json_with_fixed_scenes(full_run):
+    _, run_dir = full_run
+    assert evaluate.main([str(run_dir), "--num-envs", "2"]) == 0
+    first = json.loads((run_dir / "eval.json").read_text())
+    assert {"return_mean", "return_std", "success_rate", "num_episodes"} <= set(first)
+    assert first["num_episodes"] == 2
+    evaluate.main([str(run_dir), "--num-envs", "2"])
+    assert json.loads((run_dir / "eval.json").read_text())["return_mean"] == first["return_mean"]
+
+
+def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
+    trainer = Trainer(_cfg("total_frames=600"), run_dir=tmp_path, progress=False)
+
+    good = trainer.objective
+
+    def nan_after_first(mean, var, *args):
+        loss, stats = good(mean, var, *args)
+        return (loss * float("nan") if trainer.iteration >= 1 else loss), stats
+
+    trainer.objective = nan_after_first
+    with pytest.raises(TrainingDiverged, match="non-finite loss at iteration 2"):
+        trainer.train()
+    assert torch.load(tmp_path / "last.pt", weights_only=True)["counters"]["iteration"] == 1
+
+
+def test_cli_errors_list_the_choices(capsys, tmp_path):
+    with pytest.raises(SystemExit):
+        train_cli.main(["model=nope", f"runs_root={tmp_path}"])
+    assert "hepi" in capsys.readouterr().err  # Hydra lists the available models
+    code = train_cli.main([*TINY, "algo.kind=kld", f"runs_root={tmp_path}"])
+    assert code == 2 and "kl, w2, frobenius" in capsys.readouterr().err
+    code = train_cli.main([*TINY, "rollout_steps=50", f"runs_root={tmp_path}"])
+    assert code == 2 and "multiple of the task's horizon" in capsys.readouterr().err
