@@ -147,8 +147,12 @@ class RopeTask(BatchedTask):
             dt=cls.DECIMATION * cls.PHYSICS_DT,
         )
 
+    def obstacles(self) -> str:
+        """MJCF of the scene's other bodies (override; default ``OBSTACLES``)."""
+        return self.OBSTACLES
+
     def build_models(self) -> list[mujoco.MjModel]:
-        model = build_rope_model(self.N_VERTICES, self.LENGTH, self.OBSTACLES)
+        model = build_rope_model(self.N_VERTICES, self.LENGTH, self.obstacles())
         return [model] * self.num_envs
 
     def setup(self) -> None:

@@ -60,10 +60,12 @@ class RopeShaping(RopeTask):
     NAME = "rope-shaping"
     N_VERTICES = N_VERTICES
     LENGTH = LENGTH
-    W = w_target(N_VERTICES, LENGTH)  # [N, 2]
-    OBSTACLES = target_xml(W)
     N_LAST = 10
     REWARD_WEIGHTS = {"shape": (-1.0, -5.0), "action_rate": (-0.0001, -0.0001)}
+
+    def obstacles(self) -> str:
+        self.W = w_target(N_VERTICES, LENGTH)  # [N, 2] (m), the target before its yaw
+        return target_xml(self.W)
 
     def setup(self) -> None:
         super().setup()
