@@ -74,8 +74,10 @@ def hole_centres() -> np.ndarray:
 
 def cloth_mesh(hole: np.ndarray) -> dict[str, np.ndarray]:
     """The cloth with a hole at grid vertex ``hole`` (i, j): points [P, 3] (x-z plane, m), CCW
-    triangles [T, 3], corner ids [4], hole-node ids [10] (nearest the hole centre), the four ring
-    ids (i-2, i+2, j-2, j+2) that span the hole's plane, and the hole centre [3]."""
+    triangles [T, 3], corner ids [4], hole-node ids [10] (nearest the hole centre), the hole's
+    boundary [8] (the vertices around the removed plus, symmetric: their centroid is the hole
+    centre at rest), the four ring ids (i-2, i+2, j-2, j+2) that span the hole's plane, and the
+    hole centre [3]."""
     ii, jj = np.meshgrid(np.arange(GRID), np.arange(GRID), indexing="ij")
     keep = np.ones((GRID, GRID), dtype=bool)
     for di, dj in HOLE_PATTERN:
@@ -95,6 +97,9 @@ def cloth_mesh(hole: np.ndarray) -> dict[str, np.ndarray]:
         "corners": idx[[0, GRID - 1, GRID - 1, 0], [0, 0, GRID - 1, GRID - 1]],
         "hole_nodes": np.argsort(dist, kind="stable")[:N_HOLE_NODES],
         "ring": idx[[i - 2, i + 2, i, i], [j, j, j - 2, j + 2]],
+        "boundary": idx[
+            [i - 2, i + 2, i, i, i - 1, i - 1, i + 1, i + 1], [j, j, j - 2, j + 2, j - 1, j + 1, j - 1, j + 1]
+        ],
         "centre": centre,
     }
 
@@ -224,6 +229,7 @@ class ClothHanging(BatchedTask):
         self.corner_ids = np.stack([m["corners"] for m in meshes])  # [H, 4]
         self.hole_nodes = np.stack([m["hole_nodes"] for m in meshes])  # [H, 10]
         self.ring = np.stack([m["ring"] for m in meshes])  # [H, 4]
+        self.boundary = np.stack([m["boundary"] for m in meshes])  # [H, 8]
         self.hole_centre_rest = np.stack([m["centre"] for m in meshes])  # [H, 3]
         model = self.model
         # every hole has the same number of edges and triangles, but its own vertex numbering
@@ -238,6 +244,7 @@ class ClothHanging(BatchedTask):
         self.mocap_pos = self.batch.bind("mocap_pos")
         self.mocap_quat = self.batch.bind("mocap_quat")
         self.hanger_axis = np.tile([0.0, 1.0, 0.0], (self.num_envs, 1))
+        self.hanger_euler = np.zeros((self.num_envs, 3))  # (roll, pitch, yaw) of the beam (rad)
         self.initial = self.rest[self.env_hole].copy()  # [B, P, 3] positions at the episode start
 
     # ------------------------------------------------------------------ state
@@ -258,9 +265,9 @@ class ClothHanging(BatchedTask):
         return np.take_along_axis(pos, ids[self.env_hole][..., None], axis=1)
 
     def hole_centre(self, pos: np.ndarray | None = None) -> np.ndarray:
-        """[B, 3] centroid of the hole's nodes (m)."""
+        """[B, 3] centroid of the hole's boundary (m)."""
         pos = self.particle_positions() if pos is None else pos
-        return self._take(pos, self.hole_nodes).mean(axis=1)
+        return self._take(pos, self.boundary).mean(axis=1)
 
     def hole_normal(self, pos: np.ndarray | None = None) -> np.ndarray:
         """[B, 3] unit normal of the cloth at the hole, from the four ring nodes across it."""
@@ -303,6 +310,7 @@ class ClothHanging(BatchedTask):
         mq[:, 0] = matrix_to_quat(r_h)
         self.mocap_quat[ids] = mq
         self.hanger_axis[ids] = r_h[:, :, 1]
+        self.hanger_euler[ids] = np.stack([roll, h_pitch, yaw], -1)
 
     # ------------------------------------------------------------------ action / observation
     def apply_action(self, action: np.ndarray) -> None:
