@@ -49,14 +49,14 @@ SPATIAL_JOINTS = (*PLANAR_JOINTS[:2], ("z", "slide", "0 0 1"), PLANAR_JOINTS[2])
 
 
 # ------------------------------------------------------------------------- MJCF scene
-def joints_xml(joints, damping: float = 0.0) -> str:
-    """Slide/hinge joints (name, type, axis); hinges carry YAW_ARMATURE, damping scaled alike."""
+def joints_xml(joints, damping=None, armature: float = YAW_ARMATURE) -> str:
+    """Slide/hinge joints (name, type, axis); hinges carry ``armature`` (kg m^2); ``damping`` is
+    one value per joint (N s/m or N m s/rad) or None."""
+    damping = damping if damping is not None else [0.0] * len(joints)
     out = []
-    for name, kind, axis in joints:
-        hinge = kind == "hinge"
-        arm = f' armature="{YAW_ARMATURE}"' if hinge else ""
-        damp = damping * YAW_ARMATURE if hinge else damping
-        out.append(f'<joint name="{name}" type="{kind}" axis="{axis}" damping="{damp}"{arm}/>')
+    for (name, kind, axis), damp in zip(joints, damping, strict=True):
+        arm = f' armature="{armature}"' if kind == "hinge" else ""
+        out.append(f'<joint name="{name}" type="{kind}" axis="{axis}" damping="{damp:.6g}"{arm}/>')
     return "".join(out)
 
 
