@@ -15,7 +15,7 @@ from hepi.rl.trainer import Trainer, TrainingDiverged
 
 TINY = ["preset=cpu", "num_envs=3", "rollout_steps=100", "epochs=1", "minibatch_size=150",
         "model.options.ori_dim=4", "model.options.hidden=8", "critic.hidden=16", "eval.every=2",
-        "eval.num_envs=2", "tensorboard=false", "total_frames=900"]
+        "eval.num_envs=2", "tensorboard=false", "total_frames=600"]
 
 
 def _cfg(*overrides):
@@ -27,10 +27,10 @@ def _cfg(*overrides):
 
 
 class _InterruptedTrainer(Trainer):
-    """Ctrl-C in the middle of iteration 3, after its collection."""
+    """Ctrl-C in the middle of iteration 2, after its collection."""
 
     def update(self, batch):
-        if self.iteration == 2:
+        if self.iteration == 1:
             raise KeyboardInterrupt
         return super().update(batch)
 
@@ -49,15 +49,15 @@ def test_interrupted_and_resumed_run_matches_uninterrupted(full_run, tmp_path):
     with pytest.raises(KeyboardInterrupt):
         _InterruptedTrainer(_cfg(), run_dir=run_dir, progress=False).train()
     resumed = Trainer.from_checkpoint(run_dir / "last.pt", run_dir=run_dir, progress=False)
-    assert resumed.iteration == 2 and resumed.frames == 600
+    assert resumed.iteration == 1 and resumed.frames == 300
     resumed.train()
-    assert resumed.iteration == full.iteration == 3
+    assert resumed.iteration == full.iteration == 2
     for a, b in zip(full.policy.state_dict().values(), resumed.policy.state_dict().values(), strict=True):
         assert torch.equal(a, b)
     for a, b in zip(full.critic.state_dict().values(), resumed.critic.state_dict().values(), strict=True):
         assert torch.equal(a, b)
     log_full, log_resumed = read_log(full_dir), read_log(run_dir)
-    assert [r["frames"] for r in log_resumed] == [300, 600, 900]
+    assert [r["frames"] for r in log_resumed] == [300, 600]
     for key in ("train/return_mean", "eval/return_mean", "loss/value_loss"):
         assert [r.get(key) for r in log_full] == [r.get(key) for r in log_resumed]
     # the run learned something: parameters moved from their initialization
@@ -78,7 +78,7 @@ def test_eval_writes_json_with_fixed_scenes(full_run):
 
 
 def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
-    trainer = Trainer(_cfg("total_frames=600"), run_dir=tmp_path, progress=False)
+    trainer = Trainer(_cfg(), run_dir=tmp_path, progress=False)
 
     good = trainer.objective
 

@@ -33,13 +33,14 @@ def load_run(run_dir: Path) -> dict | None:
     if not evals:
         return None
     curve = {m: np.array([[r["frames"], r[f"eval/{k}"]] for r in evals]) for m, k in METRICS.items()}
+    minutes = np.array([r.get("time/wall_s", np.nan) / 60 for r in evals])
     final = {m: float(c[-1, 1]) for m, c in curve.items()}
     eval_json = run_dir / "eval.json"
     if eval_json.is_file():
         e = json.loads(eval_json.read_text())
         final = {m: float(e[k]) for m, k in METRICS.items()}
     return {"task": cfg.task.id, "model": cfg.model.name, "algo": cfg.algo.name, "seed": int(cfg.seed),
-            "dir": str(run_dir), "curve": curve, "final": final}
+            "dir": str(run_dir), "curve": curve, "minutes": minutes, "final": final}
 
 
 def summarize(runs: list[dict], reps: int = 2000) -> dict:
@@ -86,8 +87,9 @@ def _markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_curves(runs: list[dict], out: Path) -> list[Path]:
-    """One figure per task and metric: IQM over seeds (and the min-max band) against frames."""
+def plot_curves(runs: list[dict], out: Path, x: str = "frames") -> list[Path]:
+    """One figure per task and metric: IQM over seeds (and the min-max band) against frames or
+    against the run's wall-clock minutes (``x="time"``: training and evaluation)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -100,21 +102,23 @@ def plot_curves(runs: list[dict], out: Path) -> list[Path]:
             methods = defaultdict(list)
             for r in runs:
                 if r["task"] == task:
-                    methods[f"{r['model']} + {r['algo']}"].append(r["curve"][m])
+                    c = r["curve"][m]
+                    xs = c[:, 0] if x == "frames" else r["minutes"]
+                    methods[f"{r['model']} + {r['algo']}"].append(np.stack([xs, c[:, 1]], 1))
             for label, curves in sorted(methods.items()):
                 n = min(len(c) for c in curves)
-                frames = curves[0][:n, 0]
+                frames = curves[0][:n, 0]  # x of the first seed (equal frames across seeds)
                 ys = np.stack([c[:n, 1] for c in curves])  # [seeds, points]
                 ax.plot(frames, iqm(ys, axis=0), label=f"{label} ({len(curves)} seeds)")
                 if len(curves) > 1:
                     ax.fill_between(frames, ys.min(0), ys.max(0), alpha=0.2)
-            ax.set_xlabel("frames")
+            ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
             ax.set_ylabel(f"evaluation {m}")
             ax.set_title(task)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
             fig.tight_layout()
-            path = out / f"{task}-{m}.png"
+            path = out / f"{task}-{m}{'' if x == 'frames' else '-time'}.png"
             fig.savefig(path, dpi=120)
             plt.close(fig)
             written.append(path)
@@ -126,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("runs", nargs="+", type=Path, help="run directories")
     parser.add_argument("--out", type=Path, default=Path("report"))
     parser.add_argument("--reps", type=int, default=2000, help="bootstrap replicates")
+    parser.add_argument("--x", choices=["frames", "time"], default="frames", help="x axis of the curves")
     args = parser.parse_args(argv)
     runs = [r for r in (load_run(d) for d in args.runs if d.is_dir()) if r is not None]
     if not runs:
@@ -135,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = summarize(runs, reps=args.reps)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (args.out / "summary.md").write_text(_markdown(summary))
-    plots = plot_curves(runs, args.out)
+    plots = plot_curves(runs, args.out, x=args.x)
     print(_markdown(summary))
     print(f"wrote {args.out / 'summary.md'}, summary.json and {len(plots)} plots")
     return 0

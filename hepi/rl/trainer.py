@@ -91,7 +91,7 @@ class Trainer:
         self.opt_actor = torch.optim.Adam(self.policy.parameters(), lr=cfg["lr_actor"], **adam)
         self.opt_critic = torch.optim.Adam(self.critic.parameters(), lr=cfg["lr_critic"], **adam)
         self.generator = torch.Generator().manual_seed(cfg["seed"])
-        self.iteration, self.frames, self.elapsed = 0, 0, 0.0
+        self.iteration, self.frames, self.elapsed, self.wall = 0, 0, 0.0, 0.0
         self.best_return = -math.inf
         self._eval_task = None
         self._task_rng_before_reset: dict | None = None
@@ -211,7 +211,7 @@ class Trainer:
             "opt_actor": self.opt_actor.state_dict(),
             "opt_critic": self.opt_critic.state_dict(),
             "counters": {"iteration": self.iteration, "frames": self.frames, "elapsed": self.elapsed,
-                         "best_return": self.best_return},
+                         "wall": self.wall, "best_return": self.best_return},
             "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state(),
                     "task_before_reset": self._task_rng_before_reset},
         })
@@ -224,7 +224,8 @@ class Trainer:
         self.opt_actor.load_state_dict(state["opt_actor"])
         self.opt_critic.load_state_dict(state["opt_critic"])
         c = state["counters"]
-        self.iteration, self.frames, self.elapsed = c["iteration"], c["frames"], c["elapsed"]
+        self.iteration, self.frames = c["iteration"], c["frames"]
+        self.elapsed, self.wall = c["elapsed"], c["wall"]
         self.best_return = c["best_return"]
         checkpoint.set_global_rng_state(state["rng"]["global"])
         self.generator.set_state(state["rng"]["sampler"])
@@ -300,11 +301,13 @@ class Trainer:
         self.frames += batch.size
         dt = time.perf_counter() - start
         self.elapsed += dt
-        scalars.update({"iteration": self.iteration, "time/elapsed_s": self.elapsed,
+        scalars.update({"iteration": self.iteration, "time/train_s": self.elapsed,
                         "time/fps": batch.size / dt, "time/collect_fraction": t_collect / dt})
         every = self.cfg["eval"]["every"]
         if every and (self.iteration % every == 0 or self.frames >= self.cfg["total_frames"]):
             scalars.update({f"eval/{k}": v for k, v in self.evaluate().items()})
+        self.wall += time.perf_counter() - start
+        scalars["time/wall_s"] = self.wall  # training + evaluation, summed over resumes
         return scalars
 
 
