@@ -7,6 +7,8 @@ from hepi.graph import Graph, NodeSet
 from hepi.nn import POLICIES, make_critic, make_policy
 from hepi.nn.heads import INIT_STD
 from hepi.nn.synthetic import SPECS, high_res, random_graph
+from hepi.tasks import registry
+from hepi.tasks.registry import list_tasks
 
 NAMES = list(POLICIES)
 
@@ -45,6 +47,17 @@ def _check_model(name, spec, graph):
 def test_every_model_runs_on_every_task_and_trains_every_parameter(name, task):
     spec = SPECS[task]
     _check_model(name, spec, random_graph(spec, 3))
+
+
+@pytest.mark.parametrize("task", list_tasks())
+def test_every_model_serves_the_registered_task_specs(task):
+    """The tasks' own specs (no physics): every policy and the critic build and run on them."""
+    spec = registry.spec(task)
+    graph = random_graph(spec, 2)
+    for name in NAMES:
+        policy = make_policy(name, spec)
+        assert policy(graph).mean.shape == (2, *spec.action_shape)
+    assert make_critic(spec)(graph).shape == (2,)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -93,10 +93,10 @@ class BasisEmbedding(nn.Module):
 class Neighbours:
     """A dense neighbourhood of ``Nd`` receivers with ``K`` sender slots each.
 
-    idx:   [B, Nd, K] long sender indices, or None = every sender is in every receiver's slots
-           (K = Ns, complete bipartite graph).
+    idx:   [B, Nd, K] long sender indices, invalid slots pointing at index Ns (a zero row appended
+           by ``gather``), or None = every sender is in every receiver's slots (K = Ns, complete).
     valid: [B, Nd, K] float 1/0, whether the slot is a real edge.
-    rel:   [B, Nd, K, 3] p_sender - p_receiver.
+    rel:   [B, Nd, K, 3] p_sender - p_receiver (finite everywhere, meaningless on invalid slots).
     """
 
     idx: Tensor | None
@@ -104,10 +104,14 @@ class Neighbours:
     rel: Tensor
 
     def gather(self, x: Tensor) -> Tensor:
-        """Sender features per slot: x [B, Ns, *F] -> [B, Nd, K, *F] (a broadcast view when complete)."""
+        """Sender features per slot, zero on invalid slots of an index neighbourhood.
+
+        x [B, Ns, *F] -> [B, Nd, K, *F]; complete: a broadcast view [B, 1, Ns, *F] (not masked).
+        """
         if self.idx is None:
             return x[:, None]
         B, Nd, K = self.idx.shape
+        x = torch.cat([x, x.new_zeros(B, 1, *x.shape[2:])], dim=1)
         flat = self.idx.reshape(B, Nd * K)
         out = x.gather(1, flat.view(B, Nd * K, *([1] * (x.dim() - 2))).expand(B, Nd * K, *x.shape[2:]))
         return out.view(B, Nd, K, *x.shape[2:])
@@ -135,6 +139,7 @@ def make_neighbours(pos_src: Tensor, mask_src: Tensor, pos_dst: Tensor, mask_dst
             valid = valid & (idx != own[None, :, None])
         src_pos = pos_src.gather(1, flat[..., None].expand(B, flat.shape[1], 3)).view(B, Nd, K, 3)
         rel = src_pos - pos_dst[:, :, None, :]
+        idx = torch.where(valid, idx, mask_src.shape[1])
     return Neighbours(idx, valid.to(pos_dst.dtype), rel)
 
 
@@ -148,9 +153,8 @@ class Kernel(nn.Module):
         self.fibre = BasisEmbedding(1, degree, hidden, basis_dim)
 
     def forward(self, nbr: Neighbours, grid: Tensor) -> tuple[Tensor, Tensor]:
-        """-> spatial basis [B, Nd, K, O, D] (zero on invalid slots), fibre basis [O, O, D]."""
-        spatial = self.spatial(pair_invariants(nbr.rel, grid, self.dim)) * nbr.valid[..., None, None]
-        return spatial, self.fibre(fibre_invariants(grid))
+        """-> spatial basis [B, Nd, K, O, D], fibre basis [O, O, D]."""
+        return self.spatial(pair_invariants(nbr.rel, grid, self.dim)), self.fibre(fibre_invariants(grid))
 
 
 class FibreBundleConv(nn.Module):
@@ -180,13 +184,14 @@ class FibreBundleConv(nn.Module):
 
         x_dst [B, Nd, O, C] is needed only for attention.
         """
-        kernel = self.kernel(basis)  # [B, Nd, K, O, C]; zero on invalid slots
+        kernel = self.kernel(basis)  # [B, Nd, K, O, C]
+        if nbr.idx is None:  # index neighbourhoods gather zeros on invalid slots
+            kernel = kernel * nbr.valid[..., None, None]
         xs = nbr.gather(x_src)
         if self.heads:
             kernel = kernel * self._attention(xs, nbr, basis, x_dst)
         msg = (kernel * xs).sum(dim=2)  # [B, Nd, O, C]
-        fibre = self.fibre_kernel(fibre_basis)  # [O, O, C]
-        return torch.einsum("bnoc,poc->bnpc", msg, fibre) / fibre.shape[1] + self.bias
+        return fibre_mix(msg, self.fibre_kernel(fibre_basis)) + self.bias
 
     def _attention(self, xs: Tensor, nbr: Neighbours, basis: Tensor, x_dst: Tensor) -> Tensor:
         """Attention weights expanded to channels: [B, Nd, K, O, C]."""
@@ -197,6 +202,17 @@ class FibreBundleConv(nn.Module):
         alpha = torch.softmax(logits, dim=2).nan_to_num(0.0) * valid  # receivers with no sender -> 0
         C = xs.shape[-1]
         return alpha.repeat_interleave(C // self.heads, dim=-1)
+
+
+def fibre_mix(x: Tensor, kernel: Tensor) -> Tensor:
+    """Depthwise mixing of orientations: out[..., p, c] = 1/O sum_o kernel[p, o, c] x[..., o, c].
+
+    x [B, N, O, C], kernel [O, O, C] -> [B, N, O, C]; one batched matmul over channels.
+    """
+    B, N, O, C = x.shape
+    xc = x.permute(3, 0, 1, 2).reshape(C, B * N, O)  # one copy
+    out = torch.bmm(xc, kernel.permute(2, 1, 0).contiguous()) / O  # [C, B N, O]
+    return out.view(C, B, N, O).permute(1, 2, 3, 0).contiguous()
 
 
 class ConvNeXtBlock(nn.Module):
