@@ -109,3 +109,32 @@ def run_scripted(task, episodes: int | None = None) -> dict[str, float]:
         "mean_return": float(torch.cat(returns).mean()),
         "instabilities": int(task.total_instabilities),
     }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hepi.tasks.scripted_deformable [--episodes 128] [--out results.json]``."""
+    import argparse
+    import json
+    from pathlib import Path
+
+    import hepi
+
+    parser = argparse.ArgumentParser(description="success rates of the scripted deformable controllers")
+    parser.add_argument("--tasks", nargs="+", default=sorted(CONTROLLERS))
+    parser.add_argument("--episodes", type=int, default=128)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=None, help="JSON file (merged per task)")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    results = json.loads(args.out.read_text()) if args.out and args.out.exists() else {}
+    for task_id in args.tasks:
+        task = hepi.make(task_id, num_envs=args.episodes, seed=args.seed)
+        results[task_id] = {**run_scripted(task), "seed": args.seed}
+        print(json.dumps(results[task_id]), flush=True)
+    if args.out:
+        args.out.write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
