@@ -13,7 +13,9 @@ Observation (all positions in the env frame, 2D tasks with z = 0):
     keypoints, computed once per shape (the object is rigid, so they never change).
   act nodes: per task (gripper, rod, point actuators); vec features start with ``pos``.
   critic nodes: obj nodes then act nodes; vec slots = obj's features then act's features
-    (zeros in the other type's slots); scalars = node type, then obj's, then act's extra scalars.
+    (zeros in the other type's slots); scalars = node type, then act's extra scalars (zero on
+    obj nodes). Every vector feature is a difference of positions or a velocity, so
+    translation invariant.
 """
 
 from __future__ import annotations
@@ -171,6 +173,14 @@ def quat_rotvec(q: np.ndarray) -> np.ndarray:
     return q[..., 1:] * scale
 
 
+def rigid_transform(points: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """Body-frame points [B, N, 3] (float32) moved by poses pos [B, 3], quat [B, 4] -> float32."""
+    rot_t = quat_to_mat(quat).astype(np.float32).transpose(0, 2, 1)
+    out = np.matmul(points, rot_t)
+    out += pos[:, None].astype(np.float32)
+    return out
+
+
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Angles wrapped to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
@@ -180,9 +190,9 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
 class RigidTask(BatchedTask):
     """A rigid task: one shape per env, keypoint obs, target pose, R_goal / R_rot terms.
 
-    Subclasses set SHAPE_SET, DIM, GRID, ACTION, OBJ_VEC / OBJ_SCALAR / ACT_VEC / ACT_SCALAR
-    (names after the shared ones), NUM_ACT, and implement ``template(shape_name, slots, k)``
-    (the MJCF string of one env), ``object_pose()``, ``node_features(kp, kp_goal)`` and the
+    Subclasses set SHAPE_SET, DIM, GRID, ACTION, OBJ_VEC / ACT_VEC / ACT_SCALAR (names after
+    the shared ones), NUM_ACT, and implement ``template(shape, slots, k)`` (the MJCF string of
+    one env), ``object_pose()``, ``node_features()`` and the
     rest of the hooks of :class:`~hepi.tasks.base.BatchedTask`.
     """
 
@@ -192,7 +202,6 @@ class RigidTask(BatchedTask):
     ACTION: tuple[int, int] = (1, 1)  # (A, n_vec)
     NUM_ACT: int = 1
     OBJ_VEC: tuple[str, ...] = ("pos", "d_target")
-    OBJ_SCALAR: tuple[str, ...] = ()
     ACT_VEC: tuple[str, ...] = ("pos",)
     ACT_SCALAR: tuple[str, ...] = ()
     OPTIONS: dict[str, Any] = {"shapes": None, "resolution": "low", "knn_k": 3}
@@ -232,12 +241,11 @@ class RigidTask(BatchedTask):
             num_act=cls.NUM_ACT,
             num_critic=n_obj + cls.NUM_ACT,
             obj_vec=obj_vec,
-            obj_scalar=TYPE_SCALARS + cls.OBJ_SCALAR,
+            obj_scalar=TYPE_SCALARS,
             act_vec=act_vec,
             act_scalar=TYPE_SCALARS + cls.ACT_SCALAR,
             critic_vec=tuple(f"obj_{n}" for n in obj_vec) + tuple(f"act_{n}" for n in act_vec),
-            critic_scalar=TYPE_SCALARS + tuple(f"obj_{n}" for n in cls.OBJ_SCALAR)
-            + tuple(f"act_{n}" for n in cls.ACT_SCALAR),
+            critic_scalar=TYPE_SCALARS + tuple(f"act_{n}" for n in cls.ACT_SCALAR),
             obj_edges="knn",
             knn_k=opts["knn_k"],
             horizon=cls.HORIZON,
@@ -280,12 +288,23 @@ class RigidTask(BatchedTask):
         edges = knn(torch.from_numpy(kp).float(), torch.from_numpy(mask), self.knn_k)
         self.kp_body = kp[self.env_shape]  # [B, N, 3]
         self.kp_mask = mask[self.env_shape]
+        B, N, A = self.num_envs, n, self.NUM_ACT
+        self._kp_body = self.kp_body.astype(np.float32)
+        self._kp_goal = self._kp_body.copy()
         self._mask_t = torch.from_numpy(self.kp_mask.copy())
+        self._mask_f = self.kp_mask[:, :, None, None].astype(np.float32)
+        self._act_mask = torch.ones(B, A, dtype=torch.bool)
+        self._critic_mask = torch.cat([self._mask_t, self._act_mask], 1)
         self._edges = edges[torch.from_numpy(self.env_shape)].contiguous()
+        self._obj_scalar = torch.tensor([1.0, 0.0]).expand(B, N, 2).contiguous()
+        self._critic_scalar = np.zeros((B, N + A, 2 + len(self.ACT_SCALAR)), dtype=np.float32)
+        self._critic_scalar[:, :N, 0] = 1.0
+        self._critic_scalar[:, N:, 1] = 1.0
         self.shape_radius = np.array([s.radius for s in self.shape_objs])[self.env_shape]
         self.thickness = self.shape_objs[0].thickness
         self.goal_pos = np.zeros((self.num_envs, 3))
         self.goal_quat = np.tile([1.0, 0.0, 0.0, 0.0], (self.num_envs, 1))
+        self._pose_cache = self._error_cache = None
         self.mocap_pos = self.batch.bind("mocap_pos")
         self.mocap_quat = self.batch.bind("mocap_quat")
 
@@ -295,70 +314,73 @@ class RigidTask(BatchedTask):
         self.goal_quat[ids] = quat
         self.mocap_pos[ids, 0] = pos
         self.mocap_quat[ids, 0] = quat
+        self._kp_goal[ids] = rigid_transform(self._kp_body[ids], self.goal_pos[ids], self.goal_quat[ids])
 
     # ----------------------------------------------------------------- state
-    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - abstract
-        """Object position [B, 3] (m) and quaternion [B, 4] from qpos."""
+    def pose_from_qpos(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - abstract
+        """Object position [B, 3] (m) and unit quaternion [B, 4] computed from qpos."""
         raise NotImplementedError
 
-    def keypoints(self) -> tuple[np.ndarray, np.ndarray]:
-        """Keypoints [B, N, 3] of the object and of the object on its target pose (env frame)."""
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object position [B, 3] (m) and quaternion [B, 4]; cached while qpos is unchanged
+        (one step asks for it several times; the check is a cheap array comparison)."""
+        cache = self._pose_cache
+        if cache is None or not np.array_equal(cache[0], self.qpos):
+            cache = self._pose_cache = (self.qpos.copy(), *self.pose_from_qpos())
+        return cache[1].copy(), cache[2].copy()
+
+    def keypoints(self) -> np.ndarray:
+        """Keypoints [B, N, 3] float32 of the object in the env frame (padding at the centre)."""
         pos, quat = self.object_pose()
-        kp = np.einsum("bij,bnj->bni", quat_to_mat(quat), self.kp_body) + pos[:, None]
-        goal_rot = quat_to_mat(self.goal_quat)
-        kp_goal = np.einsum("bij,bnj->bni", goal_rot, self.kp_body) + self.goal_pos[:, None]
-        return kp, kp_goal
+        return rigid_transform(self._kp_body, pos, quat)
 
     def pose_errors(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position error [B] (m) and rotation angle [B] (rad) of the object w.r.t. its target."""
-        pos, quat = self.object_pose()
-        return np.linalg.norm(pos - self.goal_pos, axis=1), quat_diff(quat, self.goal_quat)
+        """Position error [B] (m) and rotation angle [B] (rad) of the object w.r.t. its target;
+        cached while qpos and the target are unchanged."""
+        cache = self._error_cache
+        key = (self.qpos, self.goal_pos, self.goal_quat)
+        if cache is None or not all(np.array_equal(a, b) for a, b in zip(cache[0], key, strict=True)):
+            pos, quat = self.object_pose()
+            errors = np.linalg.norm(pos - self.goal_pos, axis=1), quat_diff(quat, self.goal_quat)
+            cache = self._error_cache = (tuple(k.copy() for k in key), errors)
+        return cache[1][0].copy(), cache[1][1].copy()
 
     def success(self) -> np.ndarray:
         dist, angle = self.pose_errors()
         return (dist < SUCCESS_POS) & (angle < SUCCESS_ANGLE)
 
     # ----------------------------------------------------------------- observation
-    def node_features(self, kp: np.ndarray, kp_goal: np.ndarray):  # pragma: no cover - abstract
-        """Task features: (obj_vec_extra [B,N,V',3], obj_scalar_extra [B,N,S'],
-        act_pos [B,A,3], act_vec [B,A,Va,3] (starting with pos), act_scalar_extra [B,A,Sa'])."""
+    def node_features(self):  # pragma: no cover - abstract
+        """Task features, numpy: (obj_vec_extra [B, 1 or N, V', 3], act_pos [B, A, 3],
+        act_vec [B, A, Va, 3] (starting with pos relative to the target), act_scalar [B, A, Sa'])."""
         raise NotImplementedError
 
     def observe(self) -> Graph:
-        kp, kp_goal = self.keypoints()
-        obj_x, obj_s, act_pos, act_vec, act_s = self.node_features(kp, kp_goal)
+        # numpy (single-threaded) on purpose: torch's intra-op threads make these small ops
+        # orders of magnitude slower on a busy machine
+        kp = self.keypoints()
+        obj_x, act_pos, act_vec, act_s = (np.asarray(x, dtype=np.float32) for x in self.node_features())
         B, N = kp.shape[:2]
         A = act_pos.shape[1]
-        rel = kp - self.goal_pos[:, None]
-        obj_vec = np.concatenate([rel[:, :, None], (kp_goal - kp)[:, :, None], obj_x], axis=2)
-        obj_vec *= self.kp_mask[:, :, None, None]
+        vo, va = 2 + obj_x.shape[2], act_vec.shape[2]
+        obj_vec = np.empty((B, N, vo, 3), dtype=np.float32)
+        np.subtract(kp, self.goal_pos[:, None].astype(np.float32), out=obj_vec[:, :, 0])
+        np.subtract(self._kp_goal, kp, out=obj_vec[:, :, 1])
+        obj_vec[:, :, 2:] = obj_x
+        obj_vec *= self._mask_f  # (2D: z is already 0, object and target share one height)
         if self.DIM == 2:
-            kp = kp.copy()
-            kp[..., 2] = 0.0
-            obj_vec[..., 2] = 0.0
-            act_pos = act_pos.copy()
-            act_pos[..., 2] = 0.0
-            act_vec[..., 2] = 0.0
-        type_obj = np.broadcast_to(np.array([1.0, 0.0]), (B, N, 2))
-        type_act = np.broadcast_to(np.array([0.0, 1.0]), (B, A, 2))
-        obj_scalar = np.concatenate([type_obj, obj_s], axis=2)
-        act_scalar = np.concatenate([type_act, act_s], axis=2)
-        vo, va, so, sa = obj_vec.shape[2], act_vec.shape[2], obj_s.shape[2], act_s.shape[2]
-        c_vec = np.zeros((B, N + A, vo + va, 3))
+            for x in (kp, act_pos, act_vec):
+                x[..., 2] = 0.0
+        c_vec = np.zeros((B, N + A, vo + va, 3), dtype=np.float32)
         c_vec[:, :N, :vo] = obj_vec
         c_vec[:, N:, vo:] = act_vec
-        c_scalar = np.zeros((B, N + A, 2 + so + sa))
-        c_scalar[:, :N, :2] = type_obj
-        c_scalar[:, :N, 2 : 2 + so] = obj_s
-        c_scalar[:, N:, :2] = type_act
-        c_scalar[:, N:, 2 + so :] = act_s
-        act_mask = torch.ones(B, A, dtype=torch.bool)
-
-        def t(x: np.ndarray) -> torch.Tensor:
-            return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32))
-
-        obj = NodeSet(t(kp), t(obj_vec), t(obj_scalar), self._mask_t)
-        act = NodeSet(t(act_pos), t(act_vec), t(act_scalar), act_mask)
-        c_pos = np.concatenate([kp, act_pos], axis=1)
-        critic = NodeSet(t(c_pos), t(c_vec), t(c_scalar), torch.cat([self._mask_t, act_mask], 1))
+        act_scalar = np.empty((B, A, 2 + act_s.shape[2]), dtype=np.float32)
+        act_scalar[..., :2] = (0.0, 1.0)
+        act_scalar[..., 2:] = act_s
+        c_scalar = self._critic_scalar.copy()
+        c_scalar[:, N:, 2:] = act_s
+        t = torch.from_numpy
+        obj = NodeSet(t(kp), t(obj_vec), self._obj_scalar, self._mask_t)
+        act = NodeSet(t(act_pos), t(act_vec), t(act_scalar), self._act_mask)
+        critic = NodeSet(t(np.concatenate([kp, act_pos], 1)), t(c_vec), t(c_scalar), self._critic_mask)
         return Graph(obj, act, critic, {"obj->obj": self._edges, "act->act": None, "obj->act": None})

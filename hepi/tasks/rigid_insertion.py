@@ -76,7 +76,7 @@ class RigidInsertion(RigidSliding):
         )
 
     # ----------------------------------------------------------------- state
-    def object_pose(self):
+    def pose_from_qpos(self):
         q = self.qpos
         return q[:, :3].copy(), yaw_quat(q[:, 3])
 
@@ -98,13 +98,13 @@ class RigidInsertion(RigidSliding):
         self.ctrl[:, 3] = yaw_rate(action[:, 0, 1], self.lever(), YAW_GAINS[self.yaw_rule])
 
     # ----------------------------------------------------------------- obs / reward
-    def node_features(self, kp, kp_goal):
-        B, N = kp.shape[:2]
+    def node_features(self):
+        B = self.num_envs
         pos, _ = self.object_pose()
         ang = np.zeros((B, 3))
         ang[:, 2] = self.qvel[:, 3]
         act_vec = np.stack([pos - self.goal_pos, self.qvel[:, :3], ang, self.lever()], axis=1)[:, None]
-        return np.zeros((B, N, 0, 3)), np.zeros((B, N, 0)), pos[:, None], act_vec, np.zeros((B, 1, 0))
+        return np.zeros((B, 1, 0, 3)), pos[:, None], act_vec, np.zeros((B, 1, 0))
 
     def reward_terms(self, action, prev_action):
         dist, angle = self.pose_errors()

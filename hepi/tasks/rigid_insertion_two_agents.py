@@ -80,7 +80,7 @@ class RigidInsertionTwoAgents(RigidTask):
         self.act_home = self.grip_body  # actuator bodies' rest positions (qpos = 0)
 
     # ----------------------------------------------------------------- state
-    def object_pose(self):
+    def pose_from_qpos(self):
         q = self.qpos
         quat = q[:, 3:7] / np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
         return q[:, :3].copy(), quat
@@ -109,12 +109,12 @@ class RigidInsertionTwoAgents(RigidTask):
         self.ctrl[:] = action[:, :, 0].reshape(self.num_envs, 6)
 
     # ----------------------------------------------------------------- obs / reward
-    def node_features(self, kp, kp_goal):
-        B, N = kp.shape[:2]
+    def node_features(self):
+        B = self.num_envs
         act = self.actuator_pos()
         vel = self.qvel[:, 6:12].reshape(B, 2, 3)
         act_vec = np.stack([act - self.goal_pos[:, None], vel], axis=2)
-        return np.zeros((B, N, 0, 3)), np.zeros((B, N, 0)), act, act_vec, np.zeros((B, 2, 0))
+        return np.zeros((B, 1, 0, 3)), act, act_vec, np.zeros((B, 2, 0))
 
     def reward_terms(self, action, prev_action):
         dist, angle = self.pose_errors()

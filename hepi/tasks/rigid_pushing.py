@@ -70,7 +70,7 @@ class RigidPushing(RigidTask):
         )
 
     # ----------------------------------------------------------------- state
-    def object_pose(self):
+    def pose_from_qpos(self):
         q = self.qpos
         pos = np.stack([q[:, 0], q[:, 1], np.full(self.num_envs, self.thickness / 2)], axis=1)
         return pos, yaw_quat(q[:, 2])
@@ -97,16 +97,15 @@ class RigidPushing(RigidTask):
         self.ctrl[:] = action[:, 0, 0, :2]
 
     # ----------------------------------------------------------------- obs / reward
-    def node_features(self, kp, kp_goal):
-        B, N = kp.shape[:2]
-        obj_vel = np.zeros((B, 3))
-        obj_vel[:, :2] = self.qvel[:, :2]
-        obj_x = np.broadcast_to(obj_vel[:, None, None], (B, N, 1, 3))
+    def node_features(self):
+        B = self.num_envs
+        obj_vel = np.zeros((B, 1, 1, 3))
+        obj_vel[:, 0, 0, :2] = self.qvel[:, :2]
         rod = self.rod_pos()
         rod_vel = np.zeros((B, 3))
         rod_vel[:, :2] = self.qvel[:, 3:5]
         act_vec = np.stack([rod - self.goal_pos, rod_vel], axis=1)[:, None]
-        return obj_x, np.zeros((B, N, 0)), rod[:, None], act_vec, np.zeros((B, 1, 0))
+        return obj_vel, rod[:, None], act_vec, np.zeros((B, 1, 0))
 
     def reward_terms(self, action, prev_action):
         dist, angle = self.pose_errors()

@@ -82,7 +82,7 @@ class RigidSliding(RigidTask):
         )
 
     # ----------------------------------------------------------------- state
-    def object_pose(self):
+    def pose_from_qpos(self):
         q = self.qpos
         pos = np.stack([q[:, 0], q[:, 1], np.full(self.num_envs, self.thickness / 2)], axis=1)
         return pos, yaw_quat(q[:, 2])
@@ -111,14 +111,13 @@ class RigidSliding(RigidTask):
         self.ctrl[:, 2] = yaw_rate(v2, self.lever(), YAW_GAINS[self.yaw_rule])
 
     # ----------------------------------------------------------------- obs / reward
-    def node_features(self, kp, kp_goal):
-        B, N = kp.shape[:2]
+    def node_features(self):
+        B = self.num_envs
         pos, _ = self.object_pose()
         vel = np.zeros((B, 3))
         vel[:, :2] = self.qvel[:, :2]
         act_vec = np.stack([pos - self.goal_pos, vel, self.lever()], axis=1)[:, None]
-        act_scalar = self.qvel[:, None, 2:3].copy()
-        return np.zeros((B, N, 0, 3)), np.zeros((B, N, 0)), pos[:, None], act_vec, act_scalar
+        return np.zeros((B, 1, 0, 3)), pos[:, None], act_vec, self.qvel[:, None, 2:3]
 
     def reward_terms(self, action, prev_action):
         dist, angle = self.pose_errors()

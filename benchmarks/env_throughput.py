@@ -1,0 +1,115 @@
+"""Env throughput of the rigid tasks against bare ``mujoco.batch.Batch.step`` on the same physics.
+
+For each task and batch size B, one full episode (HORIZON env steps, the last one including
+the auto-reset and its warm-up) is timed through ``task.step`` with pre-drawn random actions.
+The bare run replays exactly the same physics on a second Batch of the same per-env models
+from the same start state: the recorded controls, DECIMATION physics steps per env step, and
+the WARMUP * DECIMATION steps of the reset. Each is repeated and the fastest run is kept
+(the machine is shared). Prints a table and writes JSON.
+
+    python benchmarks/env_throughput.py [--sizes 64 256 1024] [--repeats 3] [--out PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import mujoco
+import mujoco.batch
+import torch
+
+import hepi
+
+RIGID_TASKS = ("rigid-sliding", "rigid-pushing", "rigid-insertion", "rigid-insertion-two-agents")
+DEFAULT_OUT = Path(__file__).parent / "results" / "env_throughput.json"
+
+
+def measure(task_id: str, num_envs: int, repeats: int, seed: int = 0) -> dict:
+    """Fastest env episode and fastest bare replay of it (s), and the ratio of throughputs."""
+    task = hepi.make(task_id, num_envs, seed=seed)
+    g = torch.Generator().manual_seed(seed)
+    actions = [torch.rand(num_envs, *task.action_shape, generator=g) * 2 - 1 for _ in range(task.HORIZON)]
+    task.reset()
+    state0 = {k: getattr(task, k).copy() for k in ("qpos", "qvel")}
+    mocap0 = (task.mocap_pos.copy(), task.mocap_quat.copy())
+    ctrls = []
+    for a in actions:  # untimed pass: record the controls the env writes
+        task.step(a)
+        ctrls.append(task.ctrl.copy())
+
+    bare = mujoco.batch.Batch(task.model, num_envs, nthread=task.batch.nthread)
+    if any(m is not task.model for m in task.models):
+        bare.set_models(task.models)
+    b_qpos, b_qvel, b_ctrl = bare.bind("qpos"), bare.bind("qvel"), bare.bind("ctrl")
+    b_mpos, b_mquat = bare.bind("mocap_pos"), bare.bind("mocap_quat")
+    physics_steps = task.HORIZON * task.DECIMATION + task.WARMUP * task.DECIMATION
+
+    env_times, bare_times = [], []
+    for _ in range(repeats):
+        task.reset()
+        t0 = time.perf_counter()
+        for a in actions:
+            task.step(a)
+        env_times.append(time.perf_counter() - t0)
+
+        bare.reset()
+        b_qpos[:], b_qvel[:] = state0["qpos"], state0["qvel"]
+        b_mpos[:], b_mquat[:] = mocap0
+        t0 = time.perf_counter()
+        for c in ctrls:
+            b_ctrl[:] = c
+            bare.step(nstep=task.DECIMATION)
+        b_ctrl[:] = 0.0
+        bare.step(nstep=task.WARMUP * task.DECIMATION)  # the auto-reset's warm-up
+        bare_times.append(time.perf_counter() - t0)
+    env_t, bare_t = min(env_times), min(bare_times)
+    return {
+        "task": task_id,
+        "num_envs": num_envs,
+        "env_steps": task.HORIZON,
+        "physics_steps_per_env": physics_steps,
+        "env_seconds": env_t,
+        "bare_seconds": bare_t,
+        "env_frames_per_s": task.HORIZON * num_envs / env_t,
+        "env_physics_steps_per_s": physics_steps * num_envs / env_t,
+        "bare_physics_steps_per_s": physics_steps * num_envs / bare_t,
+        "ratio": bare_t / env_t,
+        "instabilities": task.total_instabilities,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tasks", nargs="+", default=list(RIGID_TASKS))
+    parser.add_argument("--sizes", nargs="+", type=int, default=[64, 256, 1024])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(2)
+    rows = []
+    print(f"{'task':<28}{'B':>6}{'env frames/s':>14}{'env phys/s':>12}{'bare phys/s':>13}{'ratio':>7}")
+    for task_id in args.tasks:
+        for n in args.sizes:
+            r = measure(task_id, n, args.repeats)
+            rows.append(r)
+            print(f"{task_id:<28}{n:>6}{r['env_frames_per_s']:>14.0f}{r['env_physics_steps_per_s']:>12.0f}"
+                  f"{r['bare_physics_steps_per_s']:>13.0f}{r['ratio']:>7.2f}", flush=True)
+    result = {
+        "machine": {"platform": platform.platform(), "processor": platform.processor(),
+                    "cpu_count": os.cpu_count(), "mujoco": mujoco.__version__, "torch": torch.__version__},
+        "note": "ratio = bare Batch.step time / env time over the same physics steps (1.0 = no overhead)",
+        "results": rows,
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
