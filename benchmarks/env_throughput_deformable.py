@@ -1,99 +1,84 @@
-"""Env throughput of the deformable tasks against bare ``mujoco.batch.Batch.step``.
+"""Env throughput of the deformable tasks against bare ``mujoco.batch.Batch.step``, and memory per env.
 
-For each task and batch size B, one run times (a) ``task.step`` with random actions (physics,
-action mapping, observation graph, reward, success, auto-resets) and (b) ``Batch.step`` alone over
-the same models, the same number of physics steps per env step and the same thread count.
-Frames = env steps x envs. Memory per env = the difference of the resident-memory growth of building and
-running the largest and the smallest batch, per env of difference (fixed costs cancel).
+Throughput uses ``measure`` of ``benchmarks/env_throughput.py`` (one full episode through
+``task.step`` against a bare replay of the same physics steps on the same models, fastest of
+``--repeats``). Memory per env: the resident-memory growth of building, resetting and stepping
+the largest batch minus that of the smallest, per env of difference (fixed costs cancel); both
+tasks stay alive while measured.
 
-    python benchmarks/env_throughput_deformable.py                 # B = 64 and 256, all tasks
-    python benchmarks/env_throughput_deformable.py --steps 20 --tasks rope-closing
+    python benchmarks/env_throughput_deformable.py                  # B = 64 and 256, all three
+    python benchmarks/env_throughput_deformable.py --sizes 16 --repeats 1 --tasks rope-closing
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
-import time
+import sys
 from pathlib import Path
 
-import mujoco.batch
-import numpy as np
+import mujoco
 import torch
 
 import hepi
 
-RESULTS = Path(__file__).parent / "results" / "env_throughput_deformable.json"
+sys.path.insert(0, str(Path(__file__).parent))
+from env_throughput import measure  # noqa: E402
+
 TASKS = ("rope-closing", "rope-shaping", "cloth-hanging")
+DEFAULT_OUT = Path(__file__).parent / "results" / "env_throughput_deformable.json"
 
 
 def rss_bytes() -> int:
     """Resident memory of this process (bytes), from /proc."""
     with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * 4096
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def time_task(task, steps: int, rng: np.random.Generator) -> float:
-    """Frames per second of ``task.step`` over ``steps`` env steps (after one warm-up step)."""
-    actions = torch.from_numpy(rng.uniform(-1, 1, (steps + 1, task.num_envs, *task.action_shape))).float()
-    task.step(actions[0])
-    start = time.perf_counter()
-    for a in actions[1:]:
-        task.step(a)
-    return steps * task.num_envs / (time.perf_counter() - start)
-
-
-def time_bare(task, steps: int, nthread: int) -> float:
-    """Frames per second of bare ``Batch.step`` on the task's models, same physics steps per frame."""
-    batch = mujoco.batch.Batch(task.model, task.num_envs, nthread=nthread)
-    if any(m is not task.model for m in task.models):
-        batch.set_models(task.models)
-    batch.bind("qpos")[:] = task.qpos  # start from the task's scenes
-    ctrl = batch.bind("ctrl")
-    ctrl[:] = np.random.default_rng(0).uniform(-1, 1, ctrl.shape)
-    batch.step(nstep=task.DECIMATION)
-    start = time.perf_counter()
-    for _ in range(steps):
-        batch.step(nstep=task.DECIMATION)
-    return steps * task.num_envs / (time.perf_counter() - start)
+def memory_per_env(task_id: str, small: int, large: int) -> float:
+    """KiB per env: (growth for ``large`` envs - growth for ``small``) / (large - small)."""
+    growth, alive = [], []
+    for n in (small, large):
+        before = rss_bytes()
+        task = hepi.make(task_id, num_envs=n, seed=0)
+        task.reset()
+        task.step(torch.zeros(n, *task.action_shape))
+        alive.append(task)
+        growth.append(rss_bytes() - before)
+    return (growth[1] - growth[0]) / (large - small) / 1024
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[64, 256])
-    parser.add_argument("--steps", type=int, default=50, help="env steps timed per measurement")
-    parser.add_argument("--nthread", type=int, default=1, help="physics threads (default 1: per core)")
-    parser.add_argument("--tasks", nargs="+", default=[t for t in TASKS if t in hepi.list_tasks()])
-    parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS))
+    parser.add_argument("--sizes", nargs="+", type=int, default=[64, 256])
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
-    torch.set_num_threads(1)
-    results = json.loads(args.out.read_text()) if args.out.exists() else {}
+    torch.set_num_threads(1)  # the graphs are small; more threads only contend
+    rows, memory = [], {}
+    print(f"{'task':<16}{'B':>6}{'env frames/s':>14}{'env phys/s':>12}{'bare phys/s':>13}{'ratio':>7}")
     for task_id in args.tasks:
-        entry = {"nthread": args.nthread, "steps": args.steps, "machine": platform.machine()}
-        rss, alive = [], []  # tasks stay alive so that each one's memory growth is its own
-        for size in sorted(args.sizes):
-            before = rss_bytes()
-            task = hepi.make(task_id, num_envs=size, seed=0, nthread=args.nthread)
-            task.reset()
-            rng = np.random.default_rng(0)
-            fps = time_task(task, args.steps, rng)
-            rss.append((size, rss_bytes() - before))
-            bare = time_bare(task, args.steps, args.nthread)
-            entry[f"B{size}"] = {
-                "frames_per_s": round(fps, 1),
-                "bare_batch_frames_per_s": round(bare, 1),
-                "ratio": round(fps / bare, 3),
-                "physics_steps_per_s": round(fps * task.DECIMATION, 1),
-            }
-            print(task_id, size, json.dumps(entry[f"B{size}"]), flush=True)
-            alive.append(task)
-        if len(rss) > 1:
-            (b0, m0), (b1, m1) = rss[0], rss[-1]
-            entry["memory_per_env_kib"] = round((m1 - m0) / (b1 - b0) / 1024, 1)
-        results[task_id] = entry
+        for n in args.sizes:
+            r = measure(task_id, n, args.repeats)
+            rows.append(r)
+            print(f"{task_id:<16}{n:>6}{r['env_frames_per_s']:>14.0f}{r['env_physics_steps_per_s']:>12.0f}"
+                  f"{r['bare_physics_steps_per_s']:>13.0f}{r['ratio']:>7.2f}", flush=True)
+        if len(args.sizes) > 1:
+            memory[task_id] = round(memory_per_env(task_id, min(args.sizes), max(args.sizes)), 1)
+            print(f"{task_id:<16} memory per env: {memory[task_id]} KiB", flush=True)
+    result = {
+        "machine": {"platform": platform.platform(), "processor": platform.processor(),
+                    "cpu_count": os.cpu_count(), "mujoco": mujoco.__version__, "torch": torch.__version__},
+        "note": "ratio = bare Batch.step time / env time over the same physics steps (1.0 = no overhead)",
+        "results": rows,
+        "memory_per_env_kib": memory,
+    }
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"wrote {args.out}")
     return 0
 
 

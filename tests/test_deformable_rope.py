@@ -57,12 +57,23 @@ def test_rope_closing_graph_counts(closing):
 
 
 def test_rope_knn_from_reset_is_the_chain():
-    task = hepi.make("rope-closing", num_envs=2, seed=0, nthread=1, knn_from="reset")
+    task = hepi.make("rope-closing", num_envs=2, seed=0, nthread=1)  # knn_from="reset" by default
     edges = task.reset().edges["obj->obj"]
     i = torch.arange(40)[None, :, None]
     assert torch.all((edges - i).abs() <= 3) and torch.all(edges != i)
     assert torch.all((edges - i)[:, 2:-2].abs() <= 2)  # interior: two neighbours on a side at most
     assert set(edges[0, 20].tolist()) <= {18, 19, 21, 22}
+    # "current": the kNN of the present positions; fold the rope so that node 0 lies next to node 30
+    cur = hepi.make("rope-closing", num_envs=2, seed=0, nthread=1, knn_from="current")
+    cur.reset()
+    pts = cur.rope_positions()[0].copy()
+    pts[:3] = pts[30] + np.array([[0.0, 0.03], [0.0, 0.16], [0.0, 0.29]])
+    set_rope(cur, 0, pts)
+    edges = cur.observe().edges["obj->obj"]
+    assert 30 in edges[0, 0].tolist() and 30 not in edges[1, 0].tolist()
+    d = torch.cdist(cur.observe().obj.pos, cur.observe().obj.pos)[0, 0]
+    d[0] = float("inf")
+    assert set(edges[0, 0].tolist()) == set(d.topk(3, largest=False).indices.tolist())
 
 
 def test_bad_options_name_the_field():

@@ -106,8 +106,10 @@ class RopeTask(BatchedTask):
 
     Subclasses set N_VERTICES, LENGTH and OBSTACLES and implement ``target_points`` (the per-node
     target, [B, N, 2]), ``sample_scenes``, ``reward_terms`` and ``success``.
-    Options: ``knn_from`` - build the object kNN graph from the "current" positions (default)
-    or from the straight "reset" configuration (the rope's chain topology, fixed).
+    Options: ``knn_from`` - build the object kNN graph (k = 3) from the straight "reset"
+    configuration (default: the rope's chain topology, i +- 1 and i +- 2, fixed) or from the
+    "current" positions every step (adds contact neighbours where the rope folds; the kNN then
+    costs about a fifth of the env's step time at B = 256).
     """
 
     HORIZON = 200
@@ -117,7 +119,7 @@ class RopeTask(BatchedTask):
     N_VERTICES: int = 40
     LENGTH: float = 5.0
     OBSTACLES: str = ""
-    OPTIONS: dict[str, Any] = {"knn_from": "current"}
+    OPTIONS: dict[str, Any] = {"knn_from": "reset"}
 
     @classmethod
     def check_options(cls, options: dict[str, Any]) -> None:

@@ -42,7 +42,7 @@ def winding_number(points: np.ndarray, centre: np.ndarray) -> np.ndarray:
 
 
 class RopeClosing(RopeTask):
-    """Rope-Closing on MuJoCo: ``hepi.make("rope-closing", num_envs, seed, knn_from="current")``."""
+    """Rope-Closing on MuJoCo: ``hepi.make("rope-closing", num_envs, seed, knn_from="reset")``."""
 
     NAME = "rope-closing"
     N_VERTICES = 40

@@ -55,7 +55,7 @@ def target_xml(w: np.ndarray) -> str:
 
 
 class RopeShaping(RopeTask):
-    """Rope-Shaping on MuJoCo: ``hepi.make("rope-shaping", num_envs, seed, knn_from="current")``."""
+    """Rope-Shaping on MuJoCo: ``hepi.make("rope-shaping", num_envs, seed, knn_from="reset")``."""
 
     NAME = "rope-shaping"
     N_VERTICES = N_VERTICES
