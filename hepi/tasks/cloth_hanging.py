@@ -246,11 +246,12 @@ class ClothHanging(BatchedTask):
         self.hanger_axis = np.tile([0.0, 1.0, 0.0], (self.num_envs, 1))
         self.hanger_euler = np.zeros((self.num_envs, 3))  # (roll, pitch, yaw) of the beam (rad)
         self.initial = self.rest[self.env_hole].copy()  # [B, P, 3] positions at the episode start
+        self._rest_env = self.rest[self.env_hole].copy()  # [B, P, 3] each env's flat cloth
 
     # ------------------------------------------------------------------ state
     def particle_positions(self) -> np.ndarray:
         """[B, P, 3] particle positions (m) in each env's frame."""
-        return self.rest[self.env_hole] + self.qpos.reshape(self.num_envs, -1, 3)
+        return self._rest_env + self.qpos.reshape(self.num_envs, -1, 3)
 
     def particle_velocities(self) -> np.ndarray:
         """[B, P, 3] particle velocities (m/s)."""
@@ -286,6 +287,7 @@ class ClothHanging(BatchedTask):
         n = ids.size
         n_holes = len(self.hole_models)
         self.env_hole[ids] = rng.integers(0, n_holes, n)
+        self._rest_env[ids] = self.rest[self.env_hole[ids]]
         self.batch.set_models([self.hole_models[h] for h in self.env_hole])
         pitch = rng.uniform(-np.pi, np.pi, n)
         rot = euler_to_matrix(np.zeros(n), pitch, np.zeros(n))

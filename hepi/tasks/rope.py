@@ -163,6 +163,9 @@ class RopeTask(BatchedTask):
         joints = np.array([[m.body_jntadr[b], m.body_jntadr[b] + 1] for b in bodies])
         self.rope_qpos = m.jnt_qposadr[joints]  # [N, 2]
         self.rope_dof = m.jnt_dofadr[joints]  # [N, 2]
+        first = np.arange(2 * self.N_VERTICES)  # rope_positions reads qpos/qvel as slices
+        if not all(np.array_equal(a.ravel(), first) for a in (self.rope_qpos, self.rope_dof)):
+            raise RuntimeError("the rope's slide joints must come first in qpos/qvel")
         self.rest = m.body_pos[bodies, :2].copy()  # [N, 2] straight rope along x
         self.gripper_ctrl = np.array([m.actuator(f"g{g}{a}").id for g in range(2) for a in "xy"])
         self.mocap_pos = self.batch.bind("mocap_pos") if m.nmocap else None
@@ -170,15 +173,25 @@ class RopeTask(BatchedTask):
         rest = torch.from_numpy(to_3d(self.rest)).float()[None]
         self._rest_knn = knn(rest, torch.ones(1, self.N_VERTICES, dtype=torch.bool), 3)
         self._rest_knn = self._rest_knn.expand(self.num_envs, -1, -1)
+        B, N = self.num_envs, self.N_VERTICES
+        obj_scalar = torch.zeros(B, N, 2)
+        obj_scalar[..., 0] = 1.0
+        act_scalar = torch.zeros(B, 2, 2)
+        act_scalar[..., 1] = 1.0
+        self._constant_features = (  # one-hot node types and masks: the same every step
+            obj_scalar, act_scalar, torch.cat([obj_scalar, act_scalar], 1),
+            torch.ones(B, N, dtype=torch.bool), torch.ones(B, 2, dtype=torch.bool),
+            torch.ones(B, N + 2, dtype=torch.bool),
+        )
 
     # ------------------------------------------------------------------ state
     def rope_positions(self) -> np.ndarray:
         """[B, N, 2] vertex positions (m) in each env's frame."""
-        return self.rest + self.qpos[:, self.rope_qpos]
+        return self.rest + self.qpos[:, : 2 * self.N_VERTICES].reshape(self.num_envs, -1, 2)
 
     def rope_velocities(self) -> np.ndarray:
         """[B, N, 2] vertex velocities (m/s)."""
-        return self.qvel[:, self.rope_dof]
+        return self.qvel[:, : 2 * self.N_VERTICES].reshape(self.num_envs, -1, 2)
 
     def place_rope(self, ids: np.ndarray, yaw: np.ndarray, centre: np.ndarray | None = None) -> None:
         """Straight rope of envs ``ids`` rotated by ``yaw`` [n] about its mid-point, moved to ``centre``."""
@@ -208,21 +221,16 @@ class RopeTask(BatchedTask):
         ends = [0, self.N_VERTICES - 1]
         act_pos = obj_pos[:, ends]
         act_vec = obj_vec[:, ends, :2]
-        B, N = self.num_envs, self.N_VERTICES
-        obj_scalar = torch.zeros(B, N, 2)
-        obj_scalar[..., 0] = 1.0
-        act_scalar = torch.zeros(B, 2, 2)
-        act_scalar[..., 1] = 1.0
-        obj_mask = torch.ones(B, N, dtype=torch.bool)
-        act_mask = torch.ones(B, 2, dtype=torch.bool)
-        obj = NodeSet(obj_pos, obj_vec, obj_scalar, obj_mask)
-        act = NodeSet(act_pos, act_vec, act_scalar, act_mask)
+        B = self.num_envs
+        obj_scalar, act_scalar, critic_scalar, obj_mask, act_mask, critic_mask = self._constant_features
+        obj = NodeSet(obj_pos, obj_vec, obj_scalar.clone(), obj_mask.clone())
+        act = NodeSet(act_pos, act_vec, act_scalar.clone(), act_mask.clone())
         act_vec3 = torch.cat([act_vec, torch.zeros(B, 2, 1, 3)], dim=2)  # no target for grippers
         critic = NodeSet(
             torch.cat([obj_pos, act_pos], 1),
             torch.cat([obj_vec, act_vec3], 1),
-            torch.cat([obj_scalar, act_scalar], 1),
-            torch.cat([obj_mask, act_mask], 1),
+            critic_scalar.clone(),
+            critic_mask.clone(),
         )
         edges_obj = knn(obj_pos, obj_mask, 3) if self.knn_from == "current" else self._rest_knn.clone()
         return Graph(obj, act, critic, {"obj->obj": edges_obj, "act->act": None, "obj->act": None})
