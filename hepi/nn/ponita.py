@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 
+from hepi.nn.kernels import fibre_mix, gelu_mlp, spatial_conv
+
 GRIDS = ("circle", "sphere", "hemisphere")
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
@@ -75,7 +77,7 @@ def polynomial_features(x: Tensor, degree: int) -> Tensor:
 
 
 class BasisEmbedding(nn.Module):
-    """Polynomial basis of invariants embedded by a 2-layer GELU MLP: [..., n] -> [..., basis_dim]."""
+    """Polynomial features embedded by a 2-layer GELU MLP: [..., P] -> [..., basis_dim]."""
 
     def __init__(self, num_invariants: int, degree: int, hidden: int, basis_dim: int):
         super().__init__()
@@ -85,8 +87,23 @@ class BasisEmbedding(nn.Module):
             nn.Linear(poly_dim, hidden), nn.GELU(), nn.Linear(hidden, basis_dim), nn.GELU()
         )
 
-    def forward(self, invariants: Tensor) -> Tensor:
-        return self.mlp(polynomial_features(invariants, self.degree))
+    def forward(self, poly: Tensor) -> Tensor:
+        return gelu_mlp(poly, self.mlp[0], self.mlp[2], out_gelu=True)
+
+
+@dataclass
+class EdgeBasis:
+    """The spatial basis of one neighbourhood, kept as polynomial invariants until a layer uses it.
+
+    poly [B, Nd, K, O, P]; ``embed`` the edge type's BasisEmbedding. Fused convolutions evaluate
+    the embedding block by block; ``dense()`` materializes it [B, Nd, K, O, D] (attention layers).
+    """
+
+    poly: Tensor
+    embed: BasisEmbedding
+
+    def dense(self) -> Tensor:
+        return self.embed(self.poly)
 
 
 @dataclass
@@ -152,9 +169,12 @@ class Kernel(nn.Module):
         self.spatial = BasisEmbedding(2, degree, hidden, basis_dim)
         self.fibre = BasisEmbedding(1, degree, hidden, basis_dim)
 
-    def forward(self, nbr: Neighbours, grid: Tensor) -> tuple[Tensor, Tensor]:
-        """-> spatial basis [B, Nd, K, O, D], fibre basis [O, O, D]."""
-        return self.spatial(pair_invariants(nbr.rel, grid, self.dim)), self.fibre(fibre_invariants(grid))
+    def forward(self, nbr: Neighbours, grid: Tensor) -> tuple[EdgeBasis, Tensor]:
+        """-> spatial basis (as polynomial invariants), fibre basis [O, O, D]."""
+        degree = self.spatial.degree
+        poly = polynomial_features(pair_invariants(nbr.rel, grid, self.dim), degree)
+        fibre = self.fibre(polynomial_features(fibre_invariants(grid), degree))
+        return EdgeBasis(poly, self.spatial), fibre
 
 
 class FibreBundleConv(nn.Module):
@@ -178,19 +198,21 @@ class FibreBundleConv(nn.Module):
             self.att_src = nn.Linear(channels, heads, bias=False)
             self.att_edge = nn.Linear(basis_dim, heads, bias=False)
 
-    def forward(self, x_src: Tensor, nbr: Neighbours, basis: Tensor, fibre_basis: Tensor,
+    def forward(self, x_src: Tensor, nbr: Neighbours, basis: EdgeBasis, fibre_basis: Tensor,
                 x_dst: Tensor | None = None) -> Tensor:
-        """x_src [B, Ns, O, C], basis [B, Nd, K, O, D], fibre_basis [O, O, D] -> [B, Nd, O, C].
+        """x_src [B, Ns, O, C], fibre_basis [O, O, D] -> [B, Nd, O, C].
 
         x_dst [B, Nd, O, C] is needed only for attention.
         """
-        kernel = self.kernel(basis)  # [B, Nd, K, O, C]
-        if nbr.idx is None:  # index neighbourhoods gather zeros on invalid slots
-            kernel = kernel * nbr.valid[..., None, None]
-        xs = nbr.gather(x_src)
         if self.heads:
-            kernel = kernel * self._attention(xs, nbr, basis, x_dst)
-        msg = (kernel * xs).sum(dim=2)  # [B, Nd, O, C]
+            dense = basis.dense()
+            kernel = self.kernel(dense)  # [B, Nd, K, O, C]
+            if nbr.idx is None:  # index neighbourhoods gather zeros on invalid slots
+                kernel = kernel * nbr.valid[..., None, None]
+            xs = nbr.gather(x_src)
+            msg = (kernel * self._attention(xs, nbr, dense, x_dst) * xs).sum(dim=2)
+        else:
+            msg = spatial_conv(basis.poly, basis.embed.mlp, self.kernel, x_src, nbr.idx, nbr.valid)
         return fibre_mix(msg, self.fibre_kernel(fibre_basis)) + self.bias
 
     def _attention(self, xs: Tensor, nbr: Neighbours, basis: Tensor, x_dst: Tensor) -> Tensor:
@@ -202,17 +224,6 @@ class FibreBundleConv(nn.Module):
         alpha = torch.softmax(logits, dim=2).nan_to_num(0.0) * valid  # receivers with no sender -> 0
         C = xs.shape[-1]
         return alpha.repeat_interleave(C // self.heads, dim=-1)
-
-
-def fibre_mix(x: Tensor, kernel: Tensor) -> Tensor:
-    """Depthwise mixing of orientations: out[..., p, c] = 1/O sum_o kernel[p, o, c] x[..., o, c].
-
-    x [B, N, O, C], kernel [O, O, C] -> [B, N, O, C]; one batched matmul over channels.
-    """
-    B, N, O, C = x.shape
-    xc = x.permute(3, 0, 1, 2).reshape(C, B * N, O)  # one copy
-    out = torch.bmm(xc, kernel.permute(2, 1, 0).contiguous()) / O  # [C, B N, O]
-    return out.view(C, B, N, O).permute(1, 2, 3, 0).contiguous()
 
 
 class ConvNeXtBlock(nn.Module):
@@ -229,9 +240,10 @@ class ConvNeXtBlock(nn.Module):
             nn.Linear(channels, widening * channels), nn.GELU(), nn.Linear(widening * channels, channels)
         )
 
-    def forward(self, x_src: Tensor, nbr: Neighbours, basis: Tensor, fibre_basis: Tensor,
+    def forward(self, x_src: Tensor, nbr: Neighbours, basis: EdgeBasis, fibre_basis: Tensor,
                 x_dst: Tensor | None = None) -> Tensor:
-        return self.mlp(self.norm(self.conv(x_src, nbr, basis, fibre_basis, x_dst)))
+        h = self.norm(self.conv(x_src, nbr, basis, fibre_basis, x_dst))
+        return gelu_mlp(h, self.mlp[0], self.mlp[2], out_gelu=False)
 
 
 def lift(scalar: Tensor, vec: Tensor, grid: Tensor) -> Tensor:
