@@ -65,10 +65,12 @@ def test_fibre_mix_matches_einsum_and_gradcheck():
 
 
 @pytest.mark.parametrize("out_gelu", (False, True))
-def test_gelu_mlp_matches_the_sequential_and_gradcheck(out_gelu):
+@pytest.mark.parametrize("block_rows", (1 << 19, 1))
+def test_gelu_mlp_matches_the_sequential_and_gradcheck(out_gelu, block_rows, monkeypatch):
+    monkeypatch.setattr(kernels, "BLOCK_ROWS", block_rows)  # 1: blocks of 10 rows
     g = torch.Generator().manual_seed(2)
     first, second = torch.nn.Linear(3, 6).to(D64), torch.nn.Linear(6, 2).to(D64)
-    x = torch.randn(4, 5, 3, generator=g, dtype=D64, requires_grad=True)
+    x = torch.randn(4, 7, 3, generator=g, dtype=D64, requires_grad=True)
     ref = second(F.gelu(first(x)))
     ref = F.gelu(ref) if out_gelu else ref
     torch.testing.assert_close(gelu_mlp(x, first, second, out_gelu), ref)

@@ -131,32 +131,49 @@ class FibreMix(Function):
 
 
 class GeluMLP(Function):
-    """y = W2 gelu(W1 x + b1) + b2, then gelu(y) if ``out_gelu``; saves x and pre-activations only."""
+    """y = W2 gelu(W1 x + b1) + b2, then gelu(y) if ``out_gelu``; saves x and pre-activations only.
+
+    Rows are processed in blocks, so the hidden activations exist only one block at a time.
+    """
 
     @staticmethod
     def forward(ctx, x: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, out_gelu: bool) -> Tensor:
-        h1 = F.linear(x, w1, b1)
-        y = F.linear(F.gelu(h1), w2, b2)
+        rows = x.reshape(-1, x.shape[-1])
+        h1 = F.linear(rows, w1, b1)
+        y = rows.new_empty(rows.shape[0], w2.shape[0])
+        for s in _row_blocks(rows.shape[0], w1.shape[0]):
+            torch.addmm(b2, F.gelu(h1[s]), w2.T, out=y[s])
         ctx.out_gelu = out_gelu
-        ctx.save_for_backward(x, w1, w2, h1, y if out_gelu else None)
-        return F.gelu(y) if out_gelu else y
+        ctx.save_for_backward(rows, w1, w2, h1, y if out_gelu else None)
+        ctx.shape = x.shape
+        out = F.gelu(y) if out_gelu else y
+        return out.view(*x.shape[:-1], w2.shape[0])
 
     @staticmethod
     def backward(ctx, grad: Tensor):
-        x, w1, w2, h1, y = ctx.saved_tensors
+        rows, w1, w2, h1, y = ctx.saved_tensors
+        grad = grad.reshape(-1, grad.shape[-1])
         if ctx.out_gelu:
             grad = torch.ops.aten.gelu_backward(grad, y)
-        g2 = grad.reshape(-1, grad.shape[-1])
-        a1 = F.gelu(h1)
-        d_w2 = g2.T @ a1.reshape(-1, a1.shape[-1])
-        d_b2 = g2.sum(0)
-        d_h1 = torch.ops.aten.gelu_backward(grad @ w2, h1)
-        del a1
-        g1 = d_h1.reshape(-1, d_h1.shape[-1])
-        d_w1 = g1.T @ x.reshape(-1, x.shape[-1])
-        d_b1 = g1.sum(0)
-        d_x = d_h1 @ w1 if ctx.needs_input_grad[0] else None
-        return d_x, d_w1, d_b1, d_w2, d_b2, None
+        d_w1, d_w2 = torch.zeros_like(w1), torch.zeros_like(w2)
+        d_b1 = h1.new_zeros(w1.shape[0])
+        d_x = torch.empty_like(rows) if ctx.needs_input_grad[0] else None
+        for s in _row_blocks(rows.shape[0], w1.shape[0]):
+            g2 = grad[s]
+            d_w2 += g2.T @ F.gelu(h1[s])
+            d_h1 = torch.ops.aten.gelu_backward(g2 @ w2, h1[s])
+            d_w1 += d_h1.T @ rows[s]
+            d_b1 += d_h1.sum(0)
+            if d_x is not None:
+                torch.mm(d_h1, w1, out=d_x[s])
+        d_x = None if d_x is None else d_x.view(ctx.shape)
+        return d_x, d_w1, d_b1, d_w2, grad.sum(0), None
+
+
+def _row_blocks(num_rows: int, width: int) -> list[slice]:
+    """Row blocks of about BLOCK_ROWS * 64 elements of a ``width``-wide activation."""
+    size = max(1, BLOCK_ROWS * 64 // width)
+    return [slice(i, min(i + size, num_rows)) for i in range(0, num_rows, size)]
 
 
 def spatial_conv(poly: Tensor, embed: torch.nn.Sequential, kernel: torch.nn.Linear, x: Tensor,
