@@ -17,6 +17,7 @@ threads: null            # torch CPU threads (null: torch's default)
 num_envs: 1000
 rollout_steps: 100       # env steps per iteration and env (a multiple of the horizon)
 total_frames: 20000000
+max_minutes: null        # wall-clock budget (training + evaluation); null: none
 epochs: 5
 minibatch_size: 1000
 lr_actor: 3.0e-4

@@ -253,7 +253,7 @@ class Trainer:
 
     # ------------------------------------------------------------------ the loop
     def train(self) -> dict[str, float]:
-        """Train until ``total_frames``; returns the last logged scalars.
+        """Train until ``total_frames`` (or ``max_minutes`` of wall-clock); returns the last scalars.
 
         A NaN loss stops the run (TrainingDiverged) and keeps the last good checkpoint; Ctrl-C
         writes the state after the last completed iteration to last.pt and re-raises.
@@ -268,11 +268,11 @@ class Trainer:
         scalars: dict[str, float] = {}
         bar = _Progress(self.show_progress, self.cfg["total_frames"], self.frames)
         try:
-            while self.frames < self.cfg["total_frames"]:
+            while not self._finished():
                 scalars = self._iteration()
                 logger.log(self.frames, scalars)
                 self._snapshot = self.state_dict()
-                finished = self.frames >= self.cfg["total_frames"]
+                finished = self._finished()
                 if self.iteration % self.cfg["checkpoint_every"] == 0 or finished:
                     self.save("last", self._snapshot)
                 if "eval/return_mean" in scalars and scalars["eval/return_mean"] > self.best_return:
@@ -292,6 +292,12 @@ class Trainer:
             logger.close()
         return scalars
 
+    def _finished(self, running_s: float = 0.0) -> bool:
+        """True once total_frames are done or the wall-clock budget max_minutes (if set) is spent."""
+        budget = self.cfg.get("max_minutes")
+        out_of_time = bool(budget) and (self.wall + running_s) / 60 >= budget
+        return self.frames >= self.cfg["total_frames"] or out_of_time
+
     def _iteration(self) -> dict[str, float]:
         start = time.perf_counter()
         batch, scalars = self.collect()
@@ -304,7 +310,8 @@ class Trainer:
         scalars.update({"iteration": self.iteration, "time/train_s": self.elapsed,
                         "time/fps": batch.size / dt, "time/collect_fraction": t_collect / dt})
         every = self.cfg["eval"]["every"]
-        if every and (self.iteration % every == 0 or self.frames >= self.cfg["total_frames"]):
+        last = self._finished(time.perf_counter() - start)
+        if every and (self.iteration % every == 0 or last):
             scalars.update({f"eval/{k}": v for k, v in self.evaluate().items()})
         self.wall += time.perf_counter() - start
         scalars["time/wall_s"] = self.wall  # training + evaluation, summed over resumes
