@@ -95,12 +95,13 @@ def scene_xml(name: str, shape, slots: int, k: int, joints: str, actuators: str,
     return f"""<mujoco model="{name}">
 <compiler angle="radian"/>
 <option timestep="0.01" integrator="implicitfast" gravity="0 0 0">{flag}</option>
-<visual><global offwidth="640" offheight="480"/></visual>
+<visual><global offwidth="640" offheight="480"/>
+<headlight ambient="0.35 0.35 0.35" diffuse="0.35 0.35 0.35" specular="0.05 0.05 0.05"/></visual>
 <asset>{assets}{g_assets}{extra_assets}
 <texture name="grid" type="2d" builtin="checker" rgb1=".9 .9 .9" rgb2=".8 .8 .8" width="64" height="64"/>
 <material name="grid" texture="grid" texrepeat="8 8"/></asset>
 <worldbody>
-<light pos="0 0 4" dir="0 0 -1" directional="true"/>
+<light pos="1 -1 4" dir="-0.25 0.25 -1" directional="true" diffuse="0.45 0.45 0.45" castshadow="false"/>
 <geom name="floor" type="plane" size="2 2 0.05" pos="0 0 {floor_z}" material="grid" {NO_CONTACT}/>
 <body name="target" mocap="true" pos="0 0 {body_z}">{g_geoms}</body>
 <body name="object" pos="0 0 {body_z}">

@@ -38,6 +38,8 @@ ACT_KV = 300.0  # N s/m
 FORCE_LIMIT = 20.0  # N
 OBJ_DAMPING = 1.0  # N m s/rad (and N s/m), on the object's free joint
 ACT_RGBA = "0.2 0.3 0.9 1"
+ACT_SIZE = 0.03  # m, radius of the (visual only) actuator spheres
+FLOOR_Z = -0.1  # m, the visual floor; the rotated start box lies above z = 0
 
 
 class RigidInsertionTwoAgents(RigidTask):
@@ -61,7 +63,8 @@ class RigidInsertionTwoAgents(RigidTask):
                                                                                                  strict=True))
             acts.append(
                 f'<body name="act{i}" pos="0 {sign * GRIP} 0">{joints}'
-                f'<geom type="sphere" size="0.02" mass="{ACT_MASS}" rgba="{ACT_RGBA}" {NO_CONTACT}/></body>'
+                f'<geom type="sphere" size="{ACT_SIZE}" mass="{ACT_MASS}" rgba="{ACT_RGBA}" '
+                f'{NO_CONTACT}/></body>'
             )
             eqs.append(f'<connect body1="object" body2="act{i}" anchor="0 {sign * GRIP} 0"/>')
             motors += [
@@ -71,7 +74,7 @@ class RigidInsertionTwoAgents(RigidTask):
         return scene_xml(
             self.NAME, shape, slots, k, joints=f'<joint name="free" type="free" damping="{OBJ_DAMPING}"/>',
             actuators="".join(motors), body_z=0.0, extra_world="".join(acts),
-            extra=f"<equality>{''.join(eqs)}</equality>", floor_z=-1.5,
+            extra=f"<equality>{''.join(eqs)}</equality>", floor_z=FLOOR_Z,
         )
 
     def setup(self) -> None:

@@ -1,0 +1,130 @@
+"""Offscreen MuJoCo rendering of task rollouts to MP4 (``hepi render``).
+
+    hepi render --task rigid-sliding --policy scripted --out sliding.mp4 [--num-envs 4]
+                [--seed 0] [--episodes 1] [--frames-dir DIR]
+
+The first few envs of the batch are drawn side by side (a 2 x 2 grid for four); the target
+pose is the translucent green ghost of the object. :func:`render_rollout` takes any
+``policy(obs) -> action`` (e.g. a trained policy's mean) and returns the frames.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+import hepi  # noqa: E402
+
+# camera per task dimension: (distance m, elevation deg, azimuth deg, lookat)
+CAMERAS = {2: (2.8, -75.0, 90.0, (0.0, 0.0, 0.0)), 3: (3.0, -30.0, 135.0, (0.0, 0.0, 0.3))}
+POLICIES = ("random", "scripted")
+
+
+def _camera(task) -> mujoco.MjvCamera:
+    cam = mujoco.MjvCamera()
+    cam.distance, cam.elevation, cam.azimuth, lookat = CAMERAS[task.spec.dim]
+    cam.lookat[:] = lookat
+    return cam
+
+
+def _tile(images: list[np.ndarray]) -> np.ndarray:
+    """Frames [H, W, 3] -> one grid image (2 columns when there are 4 or more)."""
+    cols = 2 if len(images) >= 4 else len(images)
+    rows = -(-len(images) // cols)
+    blank = np.zeros_like(images[0])
+    grid = [np.concatenate([images[r * cols + c] if r * cols + c < len(images) else blank
+                            for c in range(cols)], axis=1) for r in range(rows)]
+    return np.concatenate(grid, axis=0)
+
+
+def render_rollout(
+    task,
+    policy: Callable[[object], torch.Tensor],
+    episodes: int = 1,
+    num_render: int = 4,
+    width: int = 320,
+    height: int = 240,
+) -> list[np.ndarray]:
+    """Roll ``policy`` out for ``episodes`` episodes and render the first ``num_render`` envs.
+
+    Returns one uint8 frame [rows * height, cols * width, 3] per state: the first obs and the
+    state after every env step but an episode's last (whose state the auto-reset replaces).
+    """
+    num_render = min(num_render, task.num_envs)
+    models = [task.batch.get_model(i) for i in range(num_render)]
+    renderers = [mujoco.Renderer(m, height=height, width=width) for m in models]
+    data = [mujoco.MjData(m) for m in models]
+    cam = _camera(task)
+
+    def snapshot() -> np.ndarray:
+        images = []
+        for i, (m, d, r) in enumerate(zip(models, data, renderers, strict=True)):
+            task.batch.get_data(i, d)
+            mujoco.mj_forward(m, d)
+            r.update_scene(d, camera=cam)
+            images.append(r.render().copy())
+        return _tile(images)
+
+    obs = task.reset()
+    frames = [snapshot()]
+    try:
+        for _ in range(episodes):
+            for step in range(task.HORIZON):
+                obs, _, _, _ = task.step(policy(obs))
+                if step < task.HORIZON - 1:  # the last step's obs is already the next episode's
+                    frames.append(snapshot())
+    finally:
+        for r in renderers:
+            r.close()
+    return frames
+
+
+def make_policy(task, name: str, seed: int = 0) -> Callable[[object], torch.Tensor]:
+    """A "random" (uniform in [-1, 1]) or "scripted" (true-state controller) policy."""
+    if name == "scripted":
+        from hepi.tasks.scripted import scripted_policy
+
+        return scripted_policy(task)
+    if name == "random":
+        g = torch.Generator().manual_seed(seed)
+        return lambda obs: torch.rand(task.num_envs, *task.action_shape, generator=g) * 2 - 1
+    raise ValueError(f"unknown policy {name!r}; choose from {list(POLICIES)}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="hepi render", description="render task rollouts to MP4")
+    parser.add_argument("--task", required=True, help=f"one of {', '.join(hepi.list_tasks())}")
+    parser.add_argument("--policy", default="scripted", choices=POLICIES)
+    parser.add_argument("--out", type=Path, required=True, help="output .mp4 (or .gif)")
+    parser.add_argument("--num-envs", type=int, default=4)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episodes", type=int, default=1)
+    parser.add_argument("--width", type=int, default=320)
+    parser.add_argument("--height", type=int, default=240)
+    parser.add_argument("--frames-dir", type=Path, default=None, help="also write every 10th frame as PNG")
+    args = parser.parse_args(argv)
+    import imageio.v2 as imageio
+
+    task = hepi.make(args.task, num_envs=args.num_envs, seed=args.seed)
+    frames = render_rollout(task, make_policy(task, args.policy, args.seed), args.episodes,
+                            args.num_envs, args.width, args.height)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fps = round(1.0 / task.dt)
+    if args.out.suffix == ".gif":
+        imageio.mimsave(args.out, frames, duration=1000 * task.dt, loop=0)
+    else:
+        imageio.mimsave(args.out, frames, fps=fps, macro_block_size=8)
+    if args.frames_dir is not None:
+        args.frames_dir.mkdir(parents=True, exist_ok=True)
+        for k in range(0, len(frames), 10):
+            imageio.imwrite(args.frames_dir / f"frame_{k:04d}.png", frames[k])
+    print(f"wrote {args.out} ({len(frames)} frames, {fps} fps)")
+    return 0

@@ -1,0 +1,24 @@
+"""Offscreen rendering of rollouts (hepi/eval/render.py)."""
+
+import numpy as np
+
+import hepi
+from hepi.eval.render import main, make_policy, render_rollout
+
+
+def test_render_rollout_frames_show_object_and_ghost():
+    task = hepi.make("rigid-sliding", 2, seed=0, shapes=("plus",))
+    frames = render_rollout(task, make_policy(task, "scripted"), num_render=2, width=96, height=64)
+    assert len(frames) == task.HORIZON and frames[0].shape == (64, 192, 3) and frames[0].dtype == np.uint8
+    first, last = frames[0].astype(int), frames[-1].astype(int)
+    orange = (first[..., 0] > 150) & (first[..., 1] < 150) & (first[..., 2] < 100)
+    green = (first[..., 1] > first[..., 0] + 40) & (first[..., 1] > first[..., 2] + 40)
+    assert orange.sum() > 10 and green.sum() > 10  # object and target ghost are drawn
+    assert np.abs(first - last).mean() > 0.5  # and the object moved
+
+
+def test_render_cli_writes_mp4(tmp_path):
+    out = tmp_path / "r.mp4"
+    assert main(["--task", "rigid-pushing", "--policy", "random", "--out", str(out), "--num-envs", "1",
+                 "--width", "64", "--height", "48"]) == 0
+    assert out.stat().st_size > 1000
