@@ -104,6 +104,12 @@ class SpatialConv(Function):
         return None, d_w1, d_b1, d_w2, d_b2, d_wk, d_x, None, None
 
 
+def _channels_first(x: Tensor) -> Tensor:
+    """[B, N, O, C] -> contiguous [C, B N, O], in two copies (about twice as fast as one here)."""
+    B, N, O, C = x.shape
+    return x.transpose(2, 3).contiguous().permute(2, 0, 1, 3).reshape(C, B * N, O).contiguous()
+
+
 class FibreMix(Function):
     """out[b, n, p, c] = 1/O sum_o kernel[p, o, c] x[b, n, o, c]: x [B, N, O, C], kernel [O, O, C].
 
@@ -114,7 +120,7 @@ class FibreMix(Function):
     @staticmethod
     def forward(ctx, x: Tensor, kernel: Tensor) -> Tensor:
         B, N, O, C = x.shape
-        xc = x.permute(3, 0, 1, 2).reshape(C, B * N, O)  # [C, BN, o]
+        xc = _channels_first(x)  # [C, BN, o]
         kt = kernel.permute(2, 1, 0) / O  # [C, o, p]
         ctx.save_for_backward(xc.transpose(1, 2).contiguous(), kt.transpose(1, 2).contiguous())
         ctx.shape = x.shape
@@ -124,7 +130,7 @@ class FibreMix(Function):
     def backward(ctx, grad: Tensor):
         xc_t, kt_t = ctx.saved_tensors  # [C, o, BN], [C, p, o]
         B, N, O, C = ctx.shape
-        gc = grad.permute(3, 0, 1, 2).reshape(C, B * N, O)  # [C, BN, p]
+        gc = _channels_first(grad)  # [C, BN, p]
         d_x = torch.bmm(gc, kt_t).view(C, B, N, O).permute(1, 2, 3, 0).contiguous()
         d_kernel = torch.bmm(xc_t, gc).permute(2, 1, 0) / O  # [p, o, C]
         return d_x, d_kernel
