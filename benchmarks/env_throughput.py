@@ -1,11 +1,12 @@
 """Env throughput of the rigid tasks against bare ``mujoco.batch.Batch.step`` on the same physics.
 
-For each task and batch size B, one full episode (HORIZON env steps, the last one including
-the auto-reset and its warm-up) is timed through ``task.step`` with pre-drawn random actions.
+For each task and batch size B, full episodes (HORIZON env steps, the last one including
+the auto-reset and its warm-up) are timed through ``task.step`` with pre-drawn random actions.
 The bare run replays exactly the same physics on a second Batch of the same per-env models
 from the same start state: the recorded controls, DECIMATION physics steps per env step, and
-the WARMUP * DECIMATION steps of the reset. Each is repeated and the fastest run is kept
-(the machine is shared). Prints a table and writes JSON.
+the WARMUP * DECIMATION steps of the reset. Env step k and bare step k alternate, so both
+see the same load on a shared machine; the totals over all repeats give the ratio.
+Prints a table and writes JSON.
 
     python benchmarks/env_throughput.py [--sizes 64 256 1024] [--repeats 3] [--out PATH]
 """
@@ -30,7 +31,7 @@ DEFAULT_OUT = Path(__file__).parent / "results" / "env_throughput.json"
 
 
 def measure(task_id: str, num_envs: int, repeats: int, seed: int = 0) -> dict:
-    """Fastest env episode and fastest bare replay of it (s), and the ratio of throughputs."""
+    """Mean env episode time and mean bare replay time (s), and the ratio of throughputs."""
     task = hepi.make(task_id, num_envs, seed=seed)
     g = torch.Generator().manual_seed(seed)
     actions = [torch.rand(num_envs, *task.action_shape, generator=g) * 2 - 1 for _ in range(task.HORIZON)]
@@ -49,25 +50,26 @@ def measure(task_id: str, num_envs: int, repeats: int, seed: int = 0) -> dict:
     b_mpos, b_mquat = bare.bind("mocap_pos"), bare.bind("mocap_quat")
     physics_steps = task.HORIZON * task.DECIMATION + task.WARMUP * task.DECIMATION
 
-    env_times, bare_times = [], []
+    env_t = bare_t = 0.0
+    last = task.HORIZON - 1
     for _ in range(repeats):
         task.reset()
-        t0 = time.perf_counter()
-        for a in actions:
-            task.step(a)
-        env_times.append(time.perf_counter() - t0)
-
         bare.reset()
         b_qpos[:], b_qvel[:] = state0["qpos"], state0["qvel"]
         b_mpos[:], b_mquat[:] = mocap0
-        t0 = time.perf_counter()
-        for c in ctrls:
+        for k, (a, c) in enumerate(zip(actions, ctrls, strict=True)):
+            t0 = time.perf_counter()
+            task.step(a)
+            t1 = time.perf_counter()
             b_ctrl[:] = c
             bare.step(nstep=task.DECIMATION)
-        b_ctrl[:] = 0.0
-        bare.step(nstep=task.WARMUP * task.DECIMATION)  # the auto-reset's warm-up
-        bare_times.append(time.perf_counter() - t0)
-    env_t, bare_t = min(env_times), min(bare_times)
+            if k == last:  # the auto-reset's warm-up
+                b_ctrl[:] = 0.0
+                bare.step(nstep=task.WARMUP * task.DECIMATION)
+            t2 = time.perf_counter()
+            env_t += t1 - t0
+            bare_t += t2 - t1
+    env_t, bare_t = env_t / repeats, bare_t / repeats
     return {
         "task": task_id,
         "num_envs": num_envs,

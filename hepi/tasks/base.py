@@ -200,8 +200,8 @@ class BatchedTask:
         """Reset envs that blew up this step; returns their ids."""
         warnings = self._warning_counts()
         bad = warnings != self._warnings
-        bad |= ~np.isfinite(self.qpos).all(axis=1) | ~np.isfinite(self.qvel).all(axis=1)
-        bad |= (np.abs(self.qpos) > QPOS_LIMIT).any(axis=1) | (np.abs(self.qvel) > QVEL_LIMIT).any(axis=1)
+        # NaN compares False, so one bound check per array also catches NaN and inf
+        bad |= ~((np.abs(self.qpos) <= QPOS_LIMIT).all(axis=1) & (np.abs(self.qvel) <= QVEL_LIMIT).all(axis=1))
         ids = np.flatnonzero(bad)
         if ids.size:
             self.total_instabilities += int(ids.size)

@@ -291,7 +291,9 @@ class RigidTask(BatchedTask):
         self.kp_mask = mask[self.env_shape]
         B, N, A = self.num_envs, n, self.NUM_ACT
         self._kp_body = self.kp_body.astype(np.float32)
-        self._kp_goal = self._kp_body.copy()
+        self._mask3 = self.kp_mask[:, :, None].astype(np.float32)
+        self._kp_goal_m = np.zeros_like(self._kp_body)  # masked target keypoints
+        self._goal_m = np.zeros_like(self._kp_body)  # masked target position per node
         self._mask_t = torch.from_numpy(self.kp_mask.copy())
         self._mask_f = self.kp_mask[:, :, None, None].astype(np.float32)
         self._act_mask = torch.ones(B, A, dtype=torch.bool)
@@ -315,7 +317,10 @@ class RigidTask(BatchedTask):
         self.goal_quat[ids] = quat
         self.mocap_pos[ids, 0] = pos
         self.mocap_quat[ids, 0] = quat
-        self._kp_goal[ids] = rigid_transform(self._kp_body[ids], self.goal_pos[ids], self.goal_quat[ids])
+        m = self._mask3[ids]
+        goal_kp = rigid_transform(self._kp_body[ids], self.goal_pos[ids], self.goal_quat[ids])
+        self._kp_goal_m[ids] = m * goal_kp
+        self._goal_m[ids] = m * self.goal_pos[ids, None].astype(np.float32)
 
     # ----------------------------------------------------------------- state
     def pose_from_qpos(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - abstract
@@ -327,13 +332,21 @@ class RigidTask(BatchedTask):
         (one step asks for it several times; the check is a cheap array comparison)."""
         cache = self._pose_cache
         if cache is None or not np.array_equal(cache[0], self.qpos):
-            cache = self._pose_cache = (self.qpos.copy(), *self.pose_from_qpos())
+            pos, quat = self.pose_from_qpos()
+            cache = self._pose_cache = (self.qpos.copy(), pos, quat, quat_to_mat(quat))
         return cache[1].copy(), cache[2].copy()
+
+    def object_rotation(self) -> np.ndarray:
+        """Rotation matrices [B, 3, 3] of the object (cached with the pose)."""
+        self.object_pose()
+        return self._pose_cache[3].copy()
 
     def keypoints(self) -> np.ndarray:
         """Keypoints [B, N, 3] float32 of the object in the env frame (padding at the centre)."""
-        pos, quat = self.object_pose()
-        return rigid_transform(self._kp_body, pos, quat)
+        pos, _ = self.object_pose()
+        out = np.matmul(self._kp_body, self.object_rotation().astype(np.float32).transpose(0, 2, 1))
+        out += pos[:, None].astype(np.float32)
+        return out
 
     def pose_errors(self) -> tuple[np.ndarray, np.ndarray]:
         """Position error [B] (m) and rotation angle [B] (rad) of the object w.r.t. its target;
@@ -364,11 +377,12 @@ class RigidTask(BatchedTask):
         B, N = kp.shape[:2]
         A = act_pos.shape[1]
         vo, va = 2 + obj_x.shape[2], act_vec.shape[2]
+        kp_m = kp * self._mask3  # padded nodes get zero features
         obj_vec = np.empty((B, N, vo, 3), dtype=np.float32)
-        np.subtract(kp, self.goal_pos[:, None].astype(np.float32), out=obj_vec[:, :, 0])
-        np.subtract(self._kp_goal, kp, out=obj_vec[:, :, 1])
-        obj_vec[:, :, 2:] = obj_x
-        obj_vec *= self._mask_f  # (2D: z is already 0, object and target share one height)
+        np.subtract(kp_m, self._goal_m, out=obj_vec[:, :, 0])  # (2D: z is 0, one common height)
+        np.subtract(self._kp_goal_m, kp_m, out=obj_vec[:, :, 1])
+        if vo > 2:
+            obj_vec[:, :, 2:] = obj_x * self._mask_f
         if self.DIM == 2:
             for x in (kp, act_pos, act_vec):
                 x[..., 2] = 0.0

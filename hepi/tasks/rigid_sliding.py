@@ -23,7 +23,6 @@ from hepi.tasks.rigid import (
     PLANAR_JOINTS,
     RigidTask,
     joints_xml,
-    quat_to_mat,
     scene_xml,
     velocity_actuators,
     yaw_quat,
@@ -89,10 +88,9 @@ class RigidSliding(RigidTask):
 
     def lever(self) -> np.ndarray:
         """The yaw rule's lever r [B, 3] (heading unit vector or position relative to the target)."""
-        pos, quat = self.object_pose()
         if self.yaw_rule == "heading":
-            return quat_to_mat(quat)[:, :, 0]
-        return pos - self.goal_pos
+            return self.object_rotation()[:, :, 0]
+        return self.object_pose()[0] - self.goal_pos
 
     def sample_scenes(self, ids: np.ndarray, rng: np.random.Generator) -> None:
         n = len(ids)
