@@ -201,7 +201,8 @@ class BatchedTask:
         warnings = self._warning_counts()
         bad = warnings != self._warnings
         # NaN compares False, so one bound check per array also catches NaN and inf
-        bad |= ~((np.abs(self.qpos) <= QPOS_LIMIT).all(axis=1) & (np.abs(self.qvel) <= QVEL_LIMIT).all(axis=1))
+        bad |= ~(np.abs(self.qpos) <= QPOS_LIMIT).all(axis=1)
+        bad |= ~(np.abs(self.qvel) <= QVEL_LIMIT).all(axis=1)
         ids = np.flatnonzero(bad)
         if ids.size:
             self.total_instabilities += int(ids.size)
