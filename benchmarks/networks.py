@@ -1,18 +1,20 @@
 """Network speed and memory: forward and forward+backward per 1000 graphs, per model, task size, ori_dim.
 
-    python benchmarks/networks.py                       # full sweep -> benchmarks/results/networks.json
-    python benchmarks/networks.py --target              # only HEPi at the paper's config (the speed target)
+    python benchmarks/networks.py             # sweep -> benchmarks/results/networks.json
+    python benchmarks/networks.py --target    # only HEPi at the paper's config, 1000 graphs (the target)
 
-Time: median of ``--repeats`` runs after a warm-up, with ``--threads`` intra-op threads. Peak memory:
-the highest total size of live tensors during one run, from the PyTorch profiler's memory timeline
-(tensors created minus destroyed, inputs and weights included). Batches larger than ``--chunk``
-graphs are run in chunks and the times summed (the peak is that of one chunk, reported as such).
+Time: median of ``--repeats`` runs after a warm-up, wall clock and process CPU time, with
+``--threads`` intra-op threads; the sweep runs ``--batch`` graphs and also reports seconds per 1000
+graphs (time * 1000 / batch). Peak memory: the highest total size of live tensors during one run,
+from the PyTorch profiler's memory timeline (tensors created minus destroyed, inputs and weights
+included), at the batch that ran.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import time
@@ -22,7 +24,8 @@ import torch
 from torch.profiler import ProfilerActivity, profile
 
 from hepi.nn import make_policy
-from hepi.nn.synthetic import SPECS, high_res, random_graph
+from hepi.nn.synthetic import high_res, random_graph
+from hepi.tasks.registry import spec as task_spec
 
 EQUIVARIANT = ("hepi", "hepi-attention", "vn-local", "empn", "empn-attention")
 MODELS = EQUIVARIANT + ("transformer", "gnn", "heterognn")
@@ -88,6 +91,8 @@ def measure(name: str, spec, batch: int, ori_dim: int | None, repeats: int, memo
            "ori_dim": ori_dim, "batch": batch}
     for backward, key in ((False, "forward"), (True, "forward_backward")):
         row[f"{key}_s"], row[f"{key}_cpu_s"] = time_model(policy, graph, backward, repeats)
+        row[f"{key}_s_per_1000"] = row[f"{key}_s"] * 1000 / batch
+        row[f"{key}_cpu_s_per_1000"] = row[f"{key}_cpu_s"] * 1000 / batch
         if memory:
             row[f"{key}_peak_mib"] = peak_memory(policy, graph, backward) / 2**20
     return row
@@ -101,8 +106,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--target", action="store_true",
                         help="only HEPi, rigid-sliding, 1000 graphs, ori_dim 16")
     parser.add_argument("--models", nargs="*", default=list(MODELS))
+    parser.add_argument("--batch", type=int, default=100, help="graphs per sweep measurement")
     parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--table", type=Path, help="print the Markdown tables of a results JSON and exit")
     args = parser.parse_args(argv)
+    if args.table:
+        print(markdown_tables(json.loads(args.table.read_text())["rows"]))
+        return 0
     torch.set_num_threads(args.threads)
     rows = []
 
@@ -112,23 +122,52 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(row))
 
     if args.target:
-        run("hepi", SPECS["rigid-sliding"], 1000, 16, args.repeats, memory=True)
-        return 0
-    for name in args.models:
-        for task in ("rigid-sliding", "rigid-insertion-two-agents", "rope-shaping", "cloth-hanging"):
-            for ori in ((8, 16, 24) if name in EQUIVARIANT else (None,)):
-                run(name, SPECS[task], 1000 if task.startswith("rigid") else 200, ori, args.repeats,
-                    memory=True)
-    for n in (25, 100, 500, 2000):  # growth with object nodes (kNN graphs)
-        spec = high_res(SPECS["rigid-pushing"], n)
-        for name in ("hepi", "empn", "transformer"):
-            run(name, spec, max(1, 25_000 // n), 16 if name in EQUIVARIANT else None, args.repeats,
-                memory=False)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    meta = {"machine": platform.processor() or platform.machine(), "threads": args.threads,
-            "torch": torch.__version__}
-    args.out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+        run("hepi", task_spec("rigid-sliding"), 1000, 16, args.repeats, memory=True)
+    else:
+        for name in args.models:
+            for task in ("rigid-sliding", "rigid-insertion-two-agents", "rope-shaping", "cloth-hanging"):
+                for ori in ((8, 16, 24) if name in EQUIVARIANT else (None,)):
+                    run(name, task_spec(task), args.batch, ori, args.repeats, memory=True)
+        for n in (25, 100, 500, 2000):  # growth with object nodes (kNN graphs), same total nodes
+            spec = high_res(task_spec("rigid-pushing"), n)
+            for name in ("hepi", "empn", "transformer"):
+                run(name, spec, max(1, 2500 // n), 16 if name in EQUIVARIANT else None, args.repeats,
+                    memory=False)
+    out = args.out.with_name("networks_target.json") if args.target else args.out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    meta = {"machine": _cpu_name(), "threads": args.threads, "torch": torch.__version__,
+            "load_average": os.getloadavg(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+    out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     return 0
+
+
+def markdown_tables(rows: list[dict]) -> str:
+    """Per model and task: seconds per 1000 graphs (wall / CPU) and peak MiB; then node growth."""
+    lines = ["| model | task | ori_dim | fwd s/1000 (wall / CPU) | fwd+bwd s/1000 (wall / CPU) | "
+             "peak MiB fwd / fwd+bwd (batch) |", "|---|---|---|---|---|---|"]
+    growth = ["| model | object nodes | graphs | fwd+bwd s per graph (wall / CPU) |", "|---|---|---|---|"]
+    for r in rows:
+        if "forward_peak_mib" in r:
+            lines.append(
+                f"| {r['model']} | {r['task']} | {r['ori_dim'] or '-'} | "
+                f"{r['forward_s_per_1000']:.2f} / {r['forward_cpu_s_per_1000']:.2f} | "
+                f"{r['forward_backward_s_per_1000']:.2f} / {r['forward_backward_cpu_s_per_1000']:.2f} | "
+                f"{r['forward_peak_mib']:.0f} / {r['forward_backward_peak_mib']:.0f} ({r['batch']}) |")
+        else:
+            growth.append(f"| {r['model']} | {r['num_obj']} | {r['batch']} | "
+                          f"{r['forward_backward_s'] / r['batch']:.4f} / "
+                          f"{r['forward_backward_cpu_s'] / r['batch']:.4f} |")
+    return "\n".join(lines + [""] + growth)
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return f"{line.split(':', 1)[1].strip()} x {os.cpu_count()}"
+    except OSError:
+        pass
+    return platform.machine()
 
 
 if __name__ == "__main__":
