@@ -28,6 +28,17 @@ CAMERAS = {2: (2.8, -75.0, 90.0, (0.0, 0.0, 0.0)), 3: (3.0, -30.0, 135.0, (0.0, 
 POLICIES = ("random", "scripted")
 
 
+def _use_egl() -> None:
+    """MuJoCo picks its GL backend when it is first imported; if that happened before MUJOCO_GL
+    was set to egl (e.g. `import mujoco` before `import hepi`), switch the renderer to EGL."""
+    from mujoco.rendering.classic import gl_context
+
+    if os.environ.get("MUJOCO_GL") == "egl":
+        from mujoco.egl import GLContext
+
+        gl_context.GLContext = GLContext
+
+
 def _camera(task) -> mujoco.MjvCamera:
     cam = mujoco.MjvCamera()
     cam.distance, cam.elevation, cam.azimuth, lookat = CAMERAS[task.spec.dim]
@@ -58,6 +69,7 @@ def render_rollout(
     Returns one uint8 frame [rows * height, cols * width, 3] per state: the first obs and the
     state after every env step but an episode's last (whose state the auto-reset replaces).
     """
+    _use_egl()
     num_render = min(num_render, task.num_envs)
     models = [task.batch.get_model(i) for i in range(num_render)]
     renderers = [mujoco.Renderer(m, height=height, width=width) for m in models]
