@@ -167,3 +167,21 @@ def test_spec_without_physics_matches_task():
     assert spec == task.spec
     assert hepi.tasks.registry.spec("rigid-sliding", shapes=("triangle", "plus")) == spec
     assert spec.num_obj == 24 and spec.action_shape == (1, 2, 2)
+
+
+@pytest.mark.parametrize("task_id", ["rigid-pushing", "rigid-insertion", "rigid-insertion-two-agents"])
+def test_contact_tasks_deterministic_and_consistent_with_spec(task_id):
+    acts = random_actions(hepi.make(task_id, 4, seed=0), 6, seed=3)
+    o1, r1 = rollout(hepi.make(task_id, 4, seed=1), acts)
+    o2, r2 = rollout(hepi.make(task_id, 4, seed=1), acts)
+    assert torch.equal(r1, r2) and torch.isfinite(r1).all()
+    assert torch.equal(o1[-1].obj.pos, o2[-1].obj.pos) and torch.equal(o1[-1].critic.vec, o2[-1].critic.vec)
+    spec, obs = hepi.tasks.registry.spec(task_id), o1[-1]
+    assert obs.obj.vec.shape[1:] == (spec.num_obj, len(spec.obj_vec), 3)
+    assert obs.act.vec.shape[1:] == (spec.num_act, len(spec.act_vec), 3)
+    assert obs.act.scalar.shape[2] == len(spec.act_scalar) and obs.obj.scalar.shape[2] == len(spec.obj_scalar)
+    assert obs.critic.vec.shape[1:] == (spec.num_critic, len(spec.critic_vec), 3)
+    assert obs.critic.scalar.shape[2] == len(spec.critic_scalar)
+    assert obs.edges["obj->obj"].shape == (4, spec.num_obj, spec.knn_k)
+    if spec.dim == 2:
+        assert torch.all(obs.obj.pos[..., 2] == 0) and torch.all(obs.critic.vec[..., 2] == 0)
