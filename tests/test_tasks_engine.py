@@ -116,6 +116,8 @@ def test_bad_options_and_task_id():
         hepi.make("rigid-sliding", 2, colour="red")
     with pytest.raises(ValueError, match="choose from"):
         hepi.make("rigid-sliding", 2, shapes=("circle",))
+    with pytest.raises(ValueError, match="tuple of names"):
+        hepi.make("rigid-sliding", 2, shapes=3)
     with pytest.raises(ValueError, match="choose from"):
         hepi.make("rigid-sliding", 2, resolution="medium")
     with pytest.raises(ValueError, match="choose from"):

@@ -214,6 +214,9 @@ class RigidTask(BatchedTask):
             options["shapes"] = tuple(cls.SHAPE_SET)
         if isinstance(options["shapes"], str):
             options["shapes"] = (options["shapes"],)
+        if not isinstance(options["shapes"], tuple | list):
+            raise ValueError(f"shapes must be a tuple of names from {list(cls.SHAPE_SET)}, "
+                             f"got {options['shapes']!r}")
         options["shapes"] = tuple(options["shapes"])
         bad = [s for s in options["shapes"] if s not in cls.SHAPE_SET]
         if bad or not options["shapes"]:
