@@ -28,6 +28,10 @@ value_clip: 0.2          # null: no value clipping
 max_grad_norm: null      # null: no gradient clipping
 gamma: 0.99
 lam: 0.95
+trust_region:            # TRPL's per-task projection settings (read by algo=trpl)
+  mean_bound: 0.05
+  cov_bound: 0.001
+  coef: 4.0
 critic:
   hidden: 64
 normalizer:

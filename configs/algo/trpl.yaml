@@ -1,6 +1,6 @@
 name: trpl
 kind: kl                 # kl | w2 | frobenius
-mean_bound: 0.05
-cov_bound: 0.001
-trust_region_coef: 4.0
+mean_bound: ${trust_region.mean_bound}
+cov_bound: ${trust_region.cov_bound}
+trust_region_coef: ${trust_region.coef}
 entropy_coef: 0.005

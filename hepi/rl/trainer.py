@@ -15,6 +15,7 @@ a resumed run replays the reset from it.
 from __future__ import annotations
 
 import copy
+import inspect
 import math
 import time
 from pathlib import Path
@@ -47,7 +48,14 @@ def make_objective(algo: dict[str, Any]):
     name = algo.get("name")
     if name not in ALGOS:
         raise ValueError(f"algo: unknown algorithm {name!r}; choose one of: {', '.join(ALGOS)}")
-    return ALGOS[name](**{k: v for k, v in algo.items() if k != "name"})
+    cls = ALGOS[name]
+    options = {k: v for k, v in algo.items() if k != "name"}
+    allowed = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ValueError(f"algo {name!r}: unknown option(s) {', '.join(unknown)}; "
+                         f"allowed: {', '.join(allowed)}")
+    return cls(**options)
 
 
 def _check_config(cfg: dict[str, Any], horizon: int) -> None:

@@ -6,6 +6,6 @@ minibatch_size: 200
 epochs: 5
 eval:
   num_envs: 8
-algo:
-  trust_region_coef: 4.0
+trust_region:
+  coef: 4.0
   cov_bound: 0.001

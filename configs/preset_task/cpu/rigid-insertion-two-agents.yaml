@@ -7,6 +7,6 @@ rollout_steps: 100
 total_frames: 1000000
 minibatch_size: 800
 epochs: 5
-algo:
-  trust_region_coef: 1.0
+trust_region:
+  coef: 1.0
   cov_bound: 0.0025

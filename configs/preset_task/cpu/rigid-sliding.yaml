@@ -15,5 +15,5 @@ value_clip: null
 eval:
   every: 5
   num_envs: 50
-algo:
+trust_region:
   cov_bound: 0.005

@@ -7,6 +7,6 @@ epochs: 5
 max_grad_norm: 1.0
 eval:
   num_envs: 16
-algo:
-  trust_region_coef: 1.0
+trust_region:
+  coef: 1.0
   cov_bound: 0.0025

@@ -4,6 +4,6 @@ rollout_steps: 100
 total_frames: 5000000
 minibatch_size: 200
 epochs: 5
-algo:
-  trust_region_coef: 4.0
+trust_region:
+  coef: 4.0
   cov_bound: 0.001

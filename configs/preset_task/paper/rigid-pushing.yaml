@@ -6,6 +6,6 @@ minibatch_size: 1000
 epochs: 5
 normalizer:
   noise_std: 0.01
-algo:
-  trust_region_coef: 1.0
+trust_region:
+  coef: 1.0
   cov_bound: 0.0025
