@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import platform
 from collections.abc import Callable
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+if platform.system() == "Linux":
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless; macOS / Windows keep MuJoCo's default
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402

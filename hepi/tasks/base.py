@@ -34,15 +34,13 @@ from __future__ import annotations
 import os
 from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering (hepi render); read by `import mujoco`
+import mujoco
+import mujoco.batch
+import numpy as np
+import torch
 
-import mujoco  # noqa: E402
-import mujoco.batch  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-from hepi.graph import Graph  # noqa: E402
-from hepi.tasks.spec import TaskSpec  # noqa: E402
+from hepi.graph import Graph
+from hepi.tasks.spec import TaskSpec
 
 QPOS_LIMIT = 1e3  # |qpos| beyond this counts as a blow-up
 QVEL_LIMIT = 1e3  # |qvel| beyond this counts as a blow-up
