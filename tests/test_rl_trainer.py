@@ -21,7 +21,7 @@ TINY = ["preset=cpu", "num_envs=3", "rollout_steps=100", "epochs=1", "minibatch_
 def _cfg(*overrides):
     with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
         cfg = compose("config", overrides=[*TINY, *overrides])
-    cfg = OmegaConf.to_container(cfg)
+    cfg = OmegaConf.to_container(cfg, resolve=True)
     cfg.pop("hydra", None)
     return cfg
 
