@@ -1,12 +1,20 @@
-# Rigid-Insertion-Two-Agents on a 2-core CPU: one shape (plus), 64 envs x 100 steps.
+# Rigid-Insertion-Two-Agents on a 2-core CPU: one shape (plus), 32 envs x 100 steps.
+# Same sizes as the tuned rigid-sliding preset.
 task:
   options:
     shapes: [plus]
-num_envs: 64
+num_envs: 32
 rollout_steps: 100
-total_frames: 1000000
-minibatch_size: 800
-epochs: 5
+total_frames: 2000000
+max_minutes: 30
+minibatch_size: 128
+epochs: 2
+lr_actor: 1.0e-3
+lr_critic: 1.0e-3
+value_clip: null
+eval:
+  every: 5
+  num_envs: 50
 trust_region:
   coef: 1.0
-  cov_bound: 0.0025
+  cov_bound: 0.005
