@@ -131,3 +131,35 @@ def test_yaw_rule_turns_the_right_way(rule):
 def test_scripted_controller_succeeds():
     assert success_rate(hepi.make("rigid-sliding", 40, seed=3)) >= 0.9
     assert success_rate(hepi.make("rigid-sliding", 40, seed=3, yaw_rule="target")) >= 0.9
+
+
+@pytest.mark.parametrize("rule", ["heading", "target"])
+def test_scene_rotation_rotates_observations_and_keeps_rewards(rule):
+    """SE(2) equivariance of the task: the scene turned by phi about the target (the origin)
+    and actions turned alike give turned observations and the same rewards (the per-component
+    action clamp is not equivariant, so the actions stay small enough not to hit it)."""
+    phi = 0.7
+    c, s = np.cos(phi), np.sin(phi)
+    rot2 = np.array([[c, -s], [s, c]])
+    base = hepi.make("rigid-sliding", 4, seed=2, yaw_rule=rule)
+    turned = hepi.make("rigid-sliding", 4, seed=2, yaw_rule=rule)
+    base.reset()
+    turned.reset()
+    goal_yaw = Rotation.from_quat(base.goal_quat, scalar_first=True).as_euler("xyz")[:, 2]
+    turned.qpos[:, :2] = base.qpos[:, :2] @ rot2.T
+    turned.qpos[:, 2] = base.qpos[:, 2] + phi
+    turned.set_goal(np.arange(4), base.goal_pos[0], Rotation.from_euler("z", goal_yaw[:, None] + phi).as_quat(
+        scalar_first=True))
+    rot3 = torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=torch.float32)
+    g = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        a = (torch.rand(4, *base.action_shape, generator=g) * 2 - 1) * 0.7  # turned, still inside the clamp
+        a_turned = a @ torch.from_numpy(rot2.T).float()
+        o1, r1, _, _ = base.step(a)
+        o2, r2, _, _ = turned.step(a_turned)
+        tol = dict(atol=2e-5, rtol=0)
+        torch.testing.assert_close(o2.obj.pos, o1.obj.pos @ rot3.T, **tol)
+        torch.testing.assert_close(o2.obj.vec, o1.obj.vec @ rot3.T, **tol)
+        torch.testing.assert_close(o2.act.vec, o1.act.vec @ rot3.T, **tol)
+        torch.testing.assert_close(o2.act.scalar, o1.act.scalar, **tol)
+        torch.testing.assert_close(r2, r1, atol=1e-6, rtol=0)

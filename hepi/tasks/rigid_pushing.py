@@ -5,7 +5,8 @@ agent sets its planar velocity (action [B, 1, 1, 2], m/s). The object lies on th
 three unactuated planar joints (x, y, yaw) and is moved only by contact with the rod.
 Floor friction is modelled as uniform viscous friction over the object's footprint: the force
 is -c v and the torque -c (I_zz / m) w, exactly the integral of -c/A (v + w x r) over the
-shape (joint damping; isotropic, so the physics is SE(2)-equivariant).
+shape (joint damping; isotropic, so friction keeps the task's SE(2) symmetry; the rod's per-axis
+force limit does not, in acceleration transients).
 Start: object (x, y, yaw) in [-0.5, 0.5]^2 x [-pi, pi]; rod at a random bearing, ROD_GAP
 beyond the object's circumscribed circle; target at the origin with a random yaw.
 Object nodes also carry the object's linear velocity.
