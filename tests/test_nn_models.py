@@ -158,3 +158,16 @@ def test_bad_input_names_the_field(name):
     for graph, pattern in cases:
         with pytest.raises(ValueError, match=pattern):
             policy(graph)
+
+
+@pytest.mark.parametrize("task", ("rigid-sliding", "cloth-hanging"))
+def test_policies_read_a_real_task_observation(task):
+    """One reset of the MuJoCo task: every policy and the critic accept its graph."""
+    import hepi
+
+    env = hepi.make(task, num_envs=2, seed=0)
+    obs = env.reset()
+    for name in NAMES:
+        assert make_policy(name, env)(obs).sample().shape == (2, *env.spec.action_shape)
+    values = make_critic(env)(obs)
+    assert values.shape == (2,) and torch.isfinite(values).all()
