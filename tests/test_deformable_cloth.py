@@ -53,6 +53,8 @@ def test_hole_sets_are_forty_distinct_interior_vertices():
     c_train = {tuple(np.round(m["centre"], 6)) for m in train.meshes}
     c_test = {tuple(np.round(m["centre"], 6)) for m in test.meshes}
     assert len(c_train) == len(c_test) == 20 and not c_train & c_test
+    forty = hepi.make("cloth-hanging", num_envs=40, seed=0, nthread=1)
+    assert np.array_equal(forty.env_hole, np.repeat(np.arange(20), 2))  # equal blocks, kept per env
 
 
 def test_mesh_hole_nodes_are_the_nearest_particles():

@@ -4,7 +4,8 @@ Cloth: 1 m x 1 m, a 15 x 15 cell grid (16 x 16 = 256 vertices) in the x-z plane 
 the hole made by removing a plus-shaped group of 5 vertices (251 particles) centred on one of 40
 interior grid vertices (``HOLE_SEED``; the first 20 are the training set, the last 20 the held-out
 "test" set, option ``hole_set``). Every hole gives the same flex topology, so all envs share one
-MjData layout (``Batch.set_models``) and each reset draws a new hole. The cloth is a MuJoCo
+MjData layout (``Batch.set_models``); each env keeps its hole, the set spread over the envs in
+equal blocks (as the rigid tasks spread their shapes). The cloth is a MuJoCo
 ``flexcomp dim="2"`` with continuum stretching and bending elasticity (``elastic2d="both"``,
 integrated implicitly by the discrete integrator), no gravity (the grippers carry it), viscous
 drag on the vertices, no self-collision. Each corner vertex has a force-limited velocity actuator
@@ -110,7 +111,9 @@ def cloth_model(mesh: dict[str, np.ndarray]) -> mujoco.MjModel:
 <mujoco model="cloth-hanging">
   <option timestep="{BatchedTask.PHYSICS_DT}" integrator="discrete" gravity="0 0 0"
           iterations="50" ls_iterations="20"/>
-  <visual><global offwidth="640" offheight="640"/></visual>
+  <visual><global offwidth="640" offheight="640"/><headlight ambient="0.4 0.4 0.4"/></visual>
+  <asset><texture name="sky" type="skybox" builtin="gradient" rgb1="0.6 0.7 0.8" rgb2="0.95 0.95 0.95"
+                  width="64" height="64"/></asset>
   <worldbody>
     <light pos="0 -2 4" dir="0 0.4 -1" directional="true"/>
     <body name="hanger" mocap="true" pos="0 {HANGER_Y} 0">
@@ -220,7 +223,7 @@ class ClothHanging(BatchedTask):
         holes = holes[: N_HOLES // 2] if self.hole_set == "train" else holes[N_HOLES // 2 :]
         self.meshes = [cloth_mesh(h) for h in holes]
         self.hole_models = [cloth_model(m) for m in self.meshes]
-        self.env_hole = np.arange(self.num_envs) % len(holes)
+        self.env_hole = np.arange(self.num_envs) * len(holes) // self.num_envs  # equal blocks
         return [self.hole_models[h] for h in self.env_hole]
 
     def setup(self) -> None:
@@ -285,10 +288,6 @@ class ClothHanging(BatchedTask):
     # ------------------------------------------------------------------ scenes
     def sample_scenes(self, ids: np.ndarray, rng: np.random.Generator) -> None:
         n = ids.size
-        n_holes = len(self.hole_models)
-        self.env_hole[ids] = rng.integers(0, n_holes, n)
-        self._rest_env[ids] = self.rest[self.env_hole[ids]]
-        self.batch.set_models([self.hole_models[h] for h in self.env_hole])
         pitch = rng.uniform(-np.pi, np.pi, n)
         rot = euler_to_matrix(np.zeros(n), pitch, np.zeros(n))
         rest = self.rest[self.env_hole[ids]]
