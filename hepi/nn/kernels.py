@@ -17,8 +17,8 @@ from torch.nn import functional as F
 BLOCK_ROWS = 1 << 19  # edge-orientation rows per block (about 128 MiB of float32 at 64 channels)
 
 
-def _gather_rows(x: Tensor, idx: Tensor) -> Tensor:
-    """x [B, Ns, O, C], idx [B, Nd, K] into x with a zero row at Ns -> [B, Nd, K, O, C]."""
+def gather_rows(x: Tensor, idx: Tensor) -> Tensor:
+    """Sender rows per slot: x [B, Ns, *F], idx [B, Nd, K] into x with a zero row at Ns -> [B, Nd, K, *F]."""
     B, Ns = x.shape[:2]
     Nd, K = idx.shape[1:]
     flat = torch.cat([x, x.new_zeros(B, 1, *x.shape[2:])], dim=1).reshape(B * (Ns + 1), -1)
@@ -27,7 +27,7 @@ def _gather_rows(x: Tensor, idx: Tensor) -> Tensor:
 
 
 def _scatter_rows(grad: Tensor, idx: Tensor, Ns: int) -> Tensor:
-    """Adjoint of _gather_rows: grad [B, Nd, K, O, C] -> [B, Ns, O, C]."""
+    """Adjoint of gather_rows: grad [B, Nd, K, O, C] -> [B, Ns, O, C]."""
     B = grad.shape[0]
     offset = torch.arange(B, device=idx.device)[:, None, None] * (Ns + 1)
     out = grad.new_zeros(B * (Ns + 1), grad.shape[3] * grad.shape[4])
@@ -62,7 +62,7 @@ class SpatialConv(Function):
             del basis
             if valid is not None:
                 kernel.mul_(valid[s, :, :, None, None])
-            xs = x[s, None] if idx is None else _gather_rows(x[s], idx[s])
+            xs = x[s, None] if idx is None else gather_rows(x[s], idx[s])
             torch.sum(kernel.mul_(xs), dim=2, out=out[s])
         ctx.save_for_backward(poly, w1, b1, w2, b2, wk, x, idx, valid)
         return out
@@ -82,7 +82,7 @@ class SpatialConv(Function):
             basis = F.gelu(h2)
             g = grad[s, :, None]  # [b, Nd, 1, O, C]
             gv = g if valid is None else g * valid[s, :, :, None, None]
-            xs = x[s, None] if idx is None else _gather_rows(x[s], idx[s])
+            xs = x[s, None] if idx is None else gather_rows(x[s], idx[s])
             d_kernel = (xs * gv).reshape(-1, C)  # [rows, C]
             del xs
             d_wk += d_kernel.T @ basis

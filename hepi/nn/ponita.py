@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 
-from hepi.nn.kernels import fibre_mix, gelu_mlp, spatial_conv
+from hepi.nn.kernels import fibre_mix, gather_rows, gelu_mlp, spatial_conv
 
 GRIDS = ("circle", "sphere", "hemisphere")
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
@@ -125,13 +125,7 @@ class Neighbours:
 
         x [B, Ns, *F] -> [B, Nd, K, *F]; complete: a broadcast view [B, 1, Ns, *F] (not masked).
         """
-        if self.idx is None:
-            return x[:, None]
-        B, Nd, K = self.idx.shape
-        x = torch.cat([x, x.new_zeros(B, 1, *x.shape[2:])], dim=1)
-        flat = self.idx.reshape(B, Nd * K)
-        out = x.gather(1, flat.view(B, Nd * K, *([1] * (x.dim() - 2))).expand(B, Nd * K, *x.shape[2:]))
-        return out.view(B, Nd, K, *x.shape[2:])
+        return x[:, None] if self.idx is None else gather_rows(x, self.idx)
 
 
 def make_neighbours(pos_src: Tensor, mask_src: Tensor, pos_dst: Tensor, mask_dst: Tensor,
