@@ -155,7 +155,7 @@ def make_neighbours(pos_src: Tensor, mask_src: Tensor, pos_dst: Tensor, mask_dst
 
 
 class Kernel(nn.Module):
-    """Spatial and fibre basis of one edge type: invariants -> basis, shared by all layers using it."""
+    """Spatial and fibre basis of one edge type; its MLP weights are shared by all layers using it."""
 
     def __init__(self, dim: int, degree: int, hidden: int, basis_dim: int):
         super().__init__()
