@@ -176,6 +176,7 @@ class ClothHanging(BatchedTask):
     DECIMATION = 2
     WARMUP = 10
     ACTION_SCALE = 2.0
+    RENDER_CAMERA = (3.2, -20.0, 120.0, (0.0, 0.2, 0.0))  # video: distance, elevation, azimuth, lookat
     N_LAST = 2
     REWARD_WEIGHTS = {
         "hole_hanger": (-0.8, -4.0),

@@ -48,6 +48,7 @@ class RopeClosing(RopeTask):
     N_VERTICES = 40
     LENGTH = 5.0
     OBSTACLES = OBSTACLE_XML
+    RENDER_CAMERA = (9.0, -89.0, 90.0, (0.0, 0.5, 0.0))  # video: distance, elevation, azimuth, lookat
     N_LAST = 20
     REWARD_WEIGHTS = {
         "wrapping": (-0.8, -0.8),

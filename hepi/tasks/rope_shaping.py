@@ -60,6 +60,7 @@ class RopeShaping(RopeTask):
     NAME = "rope-shaping"
     N_VERTICES = N_VERTICES
     LENGTH = LENGTH
+    RENDER_CAMERA = (13.0, -89.0, 90.0, (0.0, 0.0, 0.0))  # video: distance, elevation, azimuth, lookat
     N_LAST = 10
     REWARD_WEIGHTS = {"shape": (-1.0, -5.0), "action_rate": (-0.0001, -0.0001)}
 
