@@ -14,30 +14,54 @@ from torch import Tensor
 from torch.autograd import Function
 from torch.nn import functional as F
 
-BLOCK_ROWS = 1 << 19  # edge-orientation rows per block (about 128 MiB of float32 at 64 channels)
+BLOCK_ROWS = 1 << 15  # edge-orientation rows per block (8 MiB of float32 at 64 channels)
+# Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
+# temporaries cost more in page faults than the arithmetic on them (glibc returns them to the OS).
 
 
 def gather_rows(x: Tensor, idx: Tensor) -> Tensor:
     """Sender rows per slot: x [B, Ns, *F], idx [B, Nd, K] into x with a zero row at Ns -> [B, Nd, K, *F]."""
     B, Ns = x.shape[:2]
     Nd, K = idx.shape[1:]
-    flat = torch.cat([x, x.new_zeros(B, 1, *x.shape[2:])], dim=1).reshape(B * (Ns + 1), -1)
-    offset = torch.arange(B, device=idx.device)[:, None, None] * (Ns + 1)
-    return flat.index_select(0, (idx + offset).reshape(-1)).view(B, Nd, K, *x.shape[2:])
+    return _padded_rows(x).index_select(0, _flat_index(idx, Ns)).view(B, Nd, K, *x.shape[2:])
 
 
-def _scatter_rows(grad: Tensor, idx: Tensor, Ns: int) -> Tensor:
-    """Adjoint of gather_rows: grad [B, Nd, K, O, C] -> [B, Ns, O, C]."""
-    B = grad.shape[0]
-    offset = torch.arange(B, device=idx.device)[:, None, None] * (Ns + 1)
-    out = grad.new_zeros(B * (Ns + 1), grad.shape[3] * grad.shape[4])
-    out.index_add_(0, (idx + offset).reshape(-1), grad.reshape(-1, out.shape[1]))
-    return out.view(B, Ns + 1, *grad.shape[3:])[:, :Ns]
+def _padded_rows(x: Tensor) -> Tensor:
+    """x [B, Ns, *F] with a zero row appended per graph, as rows [B (Ns + 1), prod F]."""
+    B = x.shape[0]
+    return torch.cat([x, x.new_zeros(B, 1, *x.shape[2:])], dim=1).reshape(B * (x.shape[1] + 1), -1)
+
+
+def _flat_index(idx: Tensor, Ns: int) -> Tensor:
+    """Row indices into _padded_rows: idx [B, Nd, K] -> [B Nd K]."""
+    offset = torch.arange(idx.shape[0], device=idx.device)[:, None, None] * (Ns + 1)
+    return (idx + offset).reshape(-1)
 
 
 def _blocks(batch: int, rows_per_graph: int) -> list[slice]:
     size = max(1, BLOCK_ROWS // max(1, rows_per_graph))
     return [slice(i, min(i + size, batch)) for i in range(0, batch, size)]
+
+
+def _gelu(x: Tensor, out: Tensor) -> Tensor:
+    return torch._C._nn.gelu(x, out=out)
+
+
+def _gelu_backward(grad: Tensor, pre: Tensor, out: Tensor) -> Tensor:
+    return torch.ops.aten.gelu_backward.grad_input(grad, pre, grad_input=out)
+
+
+class _Workspace:
+    """Reusable [rows, width] buffers for the blocks of one call: ``take(name, rows, width)``."""
+
+    def __init__(self, like: Tensor, rows: int):
+        self.like, self.rows, self.buffers = like, rows, {}
+
+    def take(self, name: str, rows: int, width: int) -> Tensor:
+        buf = self.buffers.get(name)
+        if buf is None or buf.shape[1] != width:
+            buf = self.buffers[name] = self.like.new_empty(self.rows, width)
+        return buf[:rows]
 
 
 class SpatialConv(Function):
@@ -54,16 +78,24 @@ class SpatialConv(Function):
     @staticmethod
     def forward(ctx, poly: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, wk: Tensor, x: Tensor,
                 idx: Tensor | None, valid: Tensor | None) -> Tensor:
-        B, Nd, K, O, _ = poly.shape
-        out = x.new_empty(B, Nd, O, x.shape[-1])
-        for s in _blocks(B, Nd * K * O):
-            basis = F.gelu(F.linear(F.gelu(F.linear(poly[s], w1, b1)), w2, b2))
-            kernel = basis @ wk.T
-            del basis
-            if valid is not None:
-                kernel.mul_(valid[s, :, :, None, None])
-            xs = x[s, None] if idx is None else gather_rows(x[s], idx[s])
-            torch.sum(kernel.mul_(xs), dim=2, out=out[s])
+        B, Nd, K, O, P = poly.shape
+        C, Ns = x.shape[-1], x.shape[1]
+        out = x.new_empty(B, Nd, O, C)
+        blocks = _blocks(B, Nd * K * O)
+        ws = _Workspace(x, (blocks[0].stop - blocks[0].start) * Nd * K * O)
+        x_rows = None if idx is None else _padded_rows(x)
+        for s in blocks:
+            n = s.stop - s.start
+            rows = n * Nd * K * O
+            basis = _SpatialBasis.forward(ws, poly[s].reshape(rows, P), w1, b1, w2, b2)
+            kernel = torch.mm(basis, wk.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
+            if idx is None:
+                kernel.mul_(valid[s, :, :, None, None]).mul_(x[s, None])
+            else:
+                xs = torch.index_select(x_rows, 0, _flat_index(idx[s], Ns) + s.start * (Ns + 1),
+                                        out=ws.take("xs", n * Nd * K, O * C))
+                kernel.mul_(xs.view(n, Nd, K, O, C))
+            torch.sum(kernel, dim=2, out=out[s])
         ctx.save_for_backward(poly, w1, b1, w2, b2, wk, x, idx, valid)
         return out
 
@@ -71,37 +103,67 @@ class SpatialConv(Function):
     def backward(ctx, grad: Tensor):
         poly, w1, b1, w2, b2, wk, x, idx, valid = ctx.saved_tensors
         B, Nd, K, O, P = poly.shape
-        C, Ns = wk.shape[0], x.shape[1]
+        D, C, Ns = w2.shape[0], wk.shape[0], x.shape[1]
         d_w1, d_b1, d_w2, d_b2, d_wk = (torch.zeros_like(t) for t in (w1, b1, w2, b2, wk))
-        d_x = torch.zeros_like(x) if ctx.needs_input_grad[6] else None
-        for s in _blocks(B, Nd * K * O):
-            p = poly[s].reshape(-1, P)
-            h1 = F.linear(p, w1, b1)
-            a1 = F.gelu(h1)
-            h2 = F.linear(a1, w2, b2)
-            basis = F.gelu(h2)
-            g = grad[s, :, None]  # [b, Nd, 1, O, C]
-            gv = g if valid is None else g * valid[s, :, :, None, None]
-            xs = x[s, None] if idx is None else gather_rows(x[s], idx[s])
-            d_kernel = (xs * gv).reshape(-1, C)  # [rows, C]
-            del xs
-            d_wk += d_kernel.T @ basis
-            d_basis = d_kernel @ wk
-            del d_kernel
-            if d_x is not None:
-                d_xs = (basis @ wk.T).view(*gv.shape[:2], K, O, C).mul_(gv)
-                d_x[s] = d_xs.sum(dim=1) if idx is None else _scatter_rows(d_xs, idx[s], Ns)
-                del d_xs
-            del basis
-            d_h2 = torch.ops.aten.gelu_backward(d_basis, h2)
-            del d_basis, h2
-            d_w2 += d_h2.T @ a1
-            d_b2 += d_h2.sum(0)
-            d_h1 = torch.ops.aten.gelu_backward(d_h2 @ w2, h1)
-            del d_h2, a1, h1
-            d_w1 += d_h1.T @ p
-            d_b1 += d_h1.sum(0)
+        need_x = ctx.needs_input_grad[6]
+        blocks = _blocks(B, Nd * K * O)
+        ws = _Workspace(x, (blocks[0].stop - blocks[0].start) * Nd * K * O)
+        x_rows = None if idx is None else _padded_rows(x)
+        d_x_rows = x.new_zeros(B * (Ns + 1), O * C) if need_x and idx is not None else None
+        d_x = torch.zeros_like(x) if need_x and idx is None else None
+        grad = grad.contiguous()
+        for s in blocks:
+            n = s.stop - s.start
+            rows = n * Nd * K * O
+            p = poly[s].reshape(rows, P)
+            basis = _SpatialBasis.forward(ws, p, w1, b1, w2, b2)
+            g = grad[s, :, None]  # [n, Nd, 1, O, C]
+            gv = g if idx is not None else g * valid[s, :, :, None, None]
+            if idx is None:
+                d_kernel = torch.mul(x[s, None], gv, out=ws.take("xs", rows, C).view(n, Nd, K, O, C))
+            else:
+                flat = _flat_index(idx[s], Ns) + s.start * (Ns + 1)
+                xs = torch.index_select(x_rows, 0, flat, out=ws.take("xs", n * Nd * K, O * C))
+                d_kernel = xs.view(n, Nd, K, O, C).mul_(gv)
+            d_kernel = d_kernel.view(rows, C)
+            d_wk.addmm_(d_kernel.T, basis)
+            d_basis = torch.mm(d_kernel, wk, out=ws.take("d_basis", rows, D))
+            if need_x:
+                d_xs = torch.mm(basis, wk.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C).mul_(gv)
+                if idx is None:
+                    torch.sum(d_xs, dim=1, out=d_x[s])
+                else:
+                    d_x_rows.index_add_(0, flat, d_xs.view(n * Nd * K, O * C))
+            _SpatialBasis.backward(ws, p, d_basis, w2, (d_w1, d_b1, d_w2, d_b2))
+        if d_x_rows is not None:
+            d_x = d_x_rows.view(B, Ns + 1, O, C)[:, :Ns]
         return None, d_w1, d_b1, d_w2, d_b2, d_wk, d_x, None, None
+
+
+class _SpatialBasis:
+    """The basis MLP gelu(W2 gelu(W1 p + b1) + b2) on one block of rows, in workspace buffers."""
+
+    @staticmethod
+    def forward(ws: _Workspace, p: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor) -> Tensor:
+        rows = p.shape[0]
+        h1 = torch.addmm(b1, p, w1.T, out=ws.take("h1", rows, w1.shape[0]))
+        a1 = _gelu(h1, ws.take("a1", rows, w1.shape[0]))
+        h2 = torch.addmm(b2, a1, w2.T, out=ws.take("h2", rows, w2.shape[0]))
+        return _gelu(h2, ws.take("basis", rows, w2.shape[0]))
+
+    @staticmethod
+    def backward(ws: _Workspace, p: Tensor, d_basis: Tensor, w2: Tensor, grads: tuple) -> None:
+        """Accumulate the weight gradients of the block last run by ``forward`` (its buffers)."""
+        d_w1, d_b1, d_w2, d_b2 = grads
+        rows = p.shape[0]
+        h1, a1, h2 = ws.take("h1", rows, w2.shape[1]), ws.take("a1", rows, w2.shape[1]), \
+            ws.take("h2", rows, w2.shape[0])
+        d_h2 = _gelu_backward(d_basis, h2, ws.take("basis", rows, w2.shape[0]))
+        d_w2.addmm_(d_h2.T, a1)
+        d_b2 += d_h2.sum(0)
+        d_h1 = _gelu_backward(torch.mm(d_h2, w2, out=ws.take("d_a1", rows, w2.shape[1])), h1, a1)
+        d_w1.addmm_(d_h1.T, p)
+        d_b1 += d_h1.sum(0)
 
 
 def _channels_first(x: Tensor) -> Tensor:
@@ -145,10 +207,13 @@ class GeluMLP(Function):
     @staticmethod
     def forward(ctx, x: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, out_gelu: bool) -> Tensor:
         rows = x.reshape(-1, x.shape[-1])
-        h1 = F.linear(rows, w1, b1)
+        h1 = rows.new_empty(rows.shape[0], w1.shape[0])
         y = rows.new_empty(rows.shape[0], w2.shape[0])
-        for s in _row_blocks(rows.shape[0], w1.shape[0]):
-            torch.addmm(b2, F.gelu(h1[s]), w2.T, out=y[s])
+        blocks = _row_blocks(rows.shape[0], w1.shape[0])
+        ws = _Workspace(x, blocks[0].stop - blocks[0].start)
+        for s in blocks:
+            torch.addmm(b1, rows[s], w1.T, out=h1[s])
+            torch.addmm(b2, _gelu(h1[s], ws.take("a1", s.stop - s.start, w1.shape[0])), w2.T, out=y[s])
         ctx.out_gelu = out_gelu
         ctx.save_for_backward(rows, w1, w2, h1, y if out_gelu else None)
         ctx.shape = x.shape
@@ -158,22 +223,26 @@ class GeluMLP(Function):
     @staticmethod
     def backward(ctx, grad: Tensor):
         rows, w1, w2, h1, y = ctx.saved_tensors
+        H, D = w1.shape[0], w2.shape[0]
         grad = grad.reshape(-1, grad.shape[-1])
-        if ctx.out_gelu:
-            grad = torch.ops.aten.gelu_backward(grad, y)
         d_w1, d_w2 = torch.zeros_like(w1), torch.zeros_like(w2)
-        d_b1 = h1.new_zeros(w1.shape[0])
+        d_b1, d_b2 = h1.new_zeros(H), h1.new_zeros(D)
         d_x = torch.empty_like(rows) if ctx.needs_input_grad[0] else None
-        for s in _row_blocks(rows.shape[0], w1.shape[0]):
-            g2 = grad[s]
-            d_w2 += g2.T @ F.gelu(h1[s])
-            d_h1 = torch.ops.aten.gelu_backward(g2 @ w2, h1[s])
-            d_w1 += d_h1.T @ rows[s]
+        blocks = _row_blocks(rows.shape[0], H)
+        ws = _Workspace(rows, blocks[0].stop - blocks[0].start)
+        for s in blocks:
+            n = s.stop - s.start
+            g2 = _gelu_backward(grad[s], y[s], ws.take("g2", n, D)) if ctx.out_gelu else grad[s]
+            d_b2 += g2.sum(0)
+            a1 = _gelu(h1[s], ws.take("a1", n, H))
+            d_w2.addmm_(g2.T, a1)
+            d_h1 = _gelu_backward(torch.mm(g2, w2, out=ws.take("d_a1", n, H)), h1[s], a1)
+            d_w1.addmm_(d_h1.T, rows[s])
             d_b1 += d_h1.sum(0)
             if d_x is not None:
                 torch.mm(d_h1, w1, out=d_x[s])
         d_x = None if d_x is None else d_x.view(ctx.shape)
-        return d_x, d_w1, d_b1, d_w2, grad.sum(0), None
+        return d_x, d_w1, d_b1, d_w2, d_b2, None
 
 
 def _row_blocks(num_rows: int, width: int) -> list[slice]:
