@@ -14,7 +14,7 @@ from torch import Tensor
 from torch.autograd import Function
 from torch.nn import functional as F
 
-BLOCK_ROWS = 1 << 15  # edge-orientation rows per block (8 MiB of float32 at 64 channels)
+BLOCK_ROWS = 1 << 13  # edge-orientation rows per block (2 MiB of float32 at 64 channels: cache-sized)
 # Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
 # temporaries cost more in page faults than the arithmetic on them (glibc returns them to the OS).
 
