@@ -2,6 +2,7 @@
 
     python benchmarks/networks.py             # sweep -> benchmarks/results/networks.json
     python benchmarks/networks.py --target    # only HEPi at the paper's config, 1000 graphs (the target)
+    python benchmarks/networks.py --components --batch 250 --threads 1   # HEPi time per component + FLOPs
 
 Time: median of ``--repeats`` runs after a warm-up, wall clock and process CPU time, with
 ``--threads`` intra-op threads; the sweep runs ``--batch`` graphs and also reports seconds per 1000
@@ -80,6 +81,56 @@ def peak_memory(policy, graph, backward: bool) -> int:
     return peak
 
 
+# profiler labels (record_function scopes in hepi/nn/kernels.py, autograd nodes, aten ops) per component
+COMPONENTS = {
+    "basis MLP (edge rows)": ("basis_mlp",),
+    "kernel projection": ("kernel_projection",),
+    "spatial aggregation": ("spatial_aggregation",),
+    "fibre mixing": ("FibreMix", "FibreMixBackward"),
+    "GELU MLPs (ConvNeXt, node rows)": ("GeluMLP", "GeluMLPBackward"),
+    "LayerNorm": ("aten::native_layer_norm", "aten::native_layer_norm_backward"),
+}
+
+
+def hepi_macs(batch: int, num_obj: int, k: int, num_act: int, ori: int, hidden: int, widening: int,
+              poly: int, inputs: int) -> dict[str, float]:
+    """Forward multiply-adds per component of HEPi with one object layer and one actuator layer.
+
+    Edge rows: object edges B N k and object-to-actuator edges B A N, each times ``ori`` orientations;
+    node rows: B N ori (object ConvNeXt) and B A ori (actuator). ``poly`` polynomial features,
+    ``inputs`` lifted input channels (scalars + vectors).
+    """
+    edge_rows = batch * (num_obj * k + num_act * num_obj) * ori
+    node_rows = batch * (num_obj + num_act) * ori
+    return {
+        "basis MLP (edge rows)": edge_rows * (poly * hidden + hidden * hidden),
+        "kernel projection": edge_rows * hidden * hidden,
+        "spatial aggregation": edge_rows * hidden,
+        "fibre mixing": node_rows * ori * hidden,
+        "GELU MLPs (ConvNeXt, node rows)": node_rows * 2 * widening * hidden * hidden,
+        "LayerNorm": node_rows * hidden,
+        "embedding and readout": node_rows * inputs * hidden,
+    }
+
+
+def components(batch: int, repeats: int) -> dict:
+    """HEPi at the paper's config on rigid-sliding graphs: profiler CPU time per component (fwd+bwd)."""
+    spec = task_spec("rigid-sliding")
+    torch.manual_seed(0)
+    policy = make_policy("hepi", spec, ori_dim=16)
+    graph = random_graph(spec, batch, min_real=spec.num_obj)
+    total = time_model(policy, graph, True, repeats)[1]
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        _step(policy, graph, True)
+    by_key = {e.key: e.cpu_time_total / 1e6 for e in prof.key_averages()}
+    profiled = sum(e.self_cpu_time_total for e in prof.key_averages()) / 1e6
+    seconds = {name: sum(by_key.get(k, 0.0) for k in keys) for name, keys in COMPONENTS.items()}
+    macs = hepi_macs(batch, spec.num_obj, 3, spec.num_act, 16, 64, 4, 6,
+                     len(spec.obj_scalar) + len(spec.obj_vec))
+    return {"batch": batch, "fwd_bwd_cpu_s": total, "profiled_cpu_s": profiled,
+            "component_cpu_s": seconds, "forward_gmac": {k: v / 1e9 for k, v in macs.items()}}
+
+
 def measure(name: str, spec, batch: int, ori_dim: int | None, repeats: int, memory: bool,
             num_obj: int | None = None) -> dict:
     """Forward and forward+backward seconds (and peak bytes) for ``batch`` graphs."""
@@ -105,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--target", action="store_true",
                         help="only HEPi, rigid-sliding, 1000 graphs, ori_dim 16")
+    parser.add_argument("--components", action="store_true",
+                        help="HEPi at the paper's config: CPU time per component and FLOP budget")
     parser.add_argument("--models", nargs="*", default=list(MODELS))
     parser.add_argument("--batch", type=int, default=100, help="graphs per sweep measurement")
     parser.add_argument("--out", type=Path, default=OUT)
@@ -121,6 +174,14 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(json.dumps(row))
 
+    if args.components:
+        result = components(args.batch, args.repeats)
+        print(json.dumps(result, indent=1))
+        out = args.out.with_name("networks_components.json")
+        result["meta"] = {"machine": _cpu_name(), "threads": args.threads, "torch": torch.__version__,
+                          "load_average": os.getloadavg()}
+        out.write_text(json.dumps(result, indent=1))
+        return 0
     if args.target:
         run("hepi", task_spec("rigid-sliding"), 1000, 16, args.repeats, memory=True)
     else:

@@ -13,6 +13,7 @@ import torch
 from torch import Tensor
 from torch.autograd import Function
 from torch.nn import functional as F
+from torch.profiler import record_function
 
 BLOCK_ROWS = 1 << 13  # edge-orientation rows per block (2 MiB of float32 at 64 channels: cache-sized)
 # Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
@@ -88,14 +89,16 @@ class SpatialConv(Function):
             n = s.stop - s.start
             rows = n * Nd * K * O
             basis = _SpatialBasis.forward(ws, poly[s].reshape(rows, P), w1, b1, w2, b2)
-            kernel = torch.mm(basis, wk.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
-            if idx is None:
-                kernel.mul_(valid[s, :, :, None, None]).mul_(x[s, None])
-            else:
-                xs = torch.index_select(x_rows, 0, _flat_index(idx[s], Ns) + s.start * (Ns + 1),
-                                        out=ws.take("xs", n * Nd * K, O * C))
-                kernel.mul_(xs.view(n, Nd, K, O, C))
-            torch.sum(kernel, dim=2, out=out[s])
+            with record_function("kernel_projection"):
+                kernel = torch.mm(basis, wk.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
+            with record_function("spatial_aggregation"):
+                if idx is None:
+                    kernel.mul_(valid[s, :, :, None, None]).mul_(x[s, None])
+                else:
+                    xs = torch.index_select(x_rows, 0, _flat_index(idx[s], Ns) + s.start * (Ns + 1),
+                                            out=ws.take("xs", n * Nd * K, O * C))
+                    kernel.mul_(xs.view(n, Nd, K, O, C))
+                torch.sum(kernel, dim=2, out=out[s])
         ctx.save_for_backward(poly, w1, b1, w2, b2, wk, x, idx, valid)
         return out
 
@@ -118,22 +121,26 @@ class SpatialConv(Function):
             p = poly[s].reshape(rows, P)
             basis = _SpatialBasis.forward(ws, p, w1, b1, w2, b2)
             g = grad[s, :, None]  # [n, Nd, 1, O, C]
-            gv = g if idx is not None else g * valid[s, :, :, None, None]
-            if idx is None:
-                d_kernel = torch.mul(x[s, None], gv, out=ws.take("xs", rows, C).view(n, Nd, K, O, C))
-            else:
-                flat = _flat_index(idx[s], Ns) + s.start * (Ns + 1)
-                xs = torch.index_select(x_rows, 0, flat, out=ws.take("xs", n * Nd * K, O * C))
-                d_kernel = xs.view(n, Nd, K, O, C).mul_(gv)
-            d_kernel = d_kernel.view(rows, C)
-            d_wk.addmm_(d_kernel.T, basis)
-            d_basis = torch.mm(d_kernel, wk, out=ws.take("d_basis", rows, D))
-            if need_x:
-                d_xs = torch.mm(basis, wk.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C).mul_(gv)
+            with record_function("spatial_aggregation"):
+                gv = g if idx is not None else g * valid[s, :, :, None, None]
                 if idx is None:
-                    torch.sum(d_xs, dim=1, out=d_x[s])
+                    d_kernel = torch.mul(x[s, None], gv, out=ws.take("xs", rows, C).view(n, Nd, K, O, C))
                 else:
-                    d_x_rows.index_add_(0, flat, d_xs.view(n * Nd * K, O * C))
+                    flat = _flat_index(idx[s], Ns) + s.start * (Ns + 1)
+                    xs = torch.index_select(x_rows, 0, flat, out=ws.take("xs", n * Nd * K, O * C))
+                    d_kernel = xs.view(n, Nd, K, O, C).mul_(gv)
+                d_kernel = d_kernel.view(rows, C)
+            with record_function("kernel_projection"):
+                d_wk.addmm_(d_kernel.T, basis)
+                d_basis = torch.mm(d_kernel, wk, out=ws.take("d_basis", rows, D))
+                d_xs = torch.mm(basis, wk.T, out=ws.take("kernel", rows, C)) if need_x else None
+            if need_x:
+                with record_function("spatial_aggregation"):
+                    d_xs = d_xs.view(n, Nd, K, O, C).mul_(gv)
+                    if idx is None:
+                        torch.sum(d_xs, dim=1, out=d_x[s])
+                    else:
+                        d_x_rows.index_add_(0, flat, d_xs.view(n * Nd * K, O * C))
             _SpatialBasis.backward(ws, p, d_basis, w2, (d_w1, d_b1, d_w2, d_b2))
         if d_x_rows is not None:
             d_x = d_x_rows.view(B, Ns + 1, O, C)[:, :Ns]
@@ -144,6 +151,7 @@ class _SpatialBasis:
     """The basis MLP gelu(W2 gelu(W1 p + b1) + b2) on one block of rows, in workspace buffers."""
 
     @staticmethod
+    @record_function("basis_mlp")
     def forward(ws: _Workspace, p: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor) -> Tensor:
         rows = p.shape[0]
         h1 = torch.addmm(b1, p, w1.T, out=ws.take("h1", rows, w1.shape[0]))
@@ -152,6 +160,7 @@ class _SpatialBasis:
         return _gelu(h2, ws.take("basis", rows, w2.shape[0]))
 
     @staticmethod
+    @record_function("basis_mlp")
     def backward(ws: _Workspace, p: Tensor, d_basis: Tensor, w2: Tensor, grads: tuple) -> None:
         """Accumulate the weight gradients of the block last run by ``forward`` (its buffers)."""
         d_w1, d_b1, d_w2, d_b2 = grads
