@@ -22,3 +22,11 @@ def test_render_cli_writes_mp4(tmp_path):
     assert main(["--task", "rigid-pushing", "--policy", "random", "--out", str(out), "--num-envs", "1",
                  "--width", "64", "--height", "48"]) == 0
     assert out.stat().st_size > 1000
+
+
+def test_scripted_policy_covers_deformable_tasks():
+    task = hepi.make("rope-closing", 2, seed=0)
+    obs = task.reset()
+    action = make_policy(task, "scripted")(obs)
+    assert action.shape == (2, *task.action_shape) and action.abs().sum() > 0
+    assert task.RENDER_CAMERA is not None  # the rope needs a wider camera than the 2D default

@@ -25,7 +25,8 @@ import torch  # noqa: E402
 
 import hepi  # noqa: E402
 
-# camera per task dimension: (distance m, elevation deg, azimuth deg, lookat)
+# default camera per task dimension (a task may set RENDER_CAMERA):
+# (distance m, elevation deg, azimuth deg, lookat)
 CAMERAS = {2: (2.8, -75.0, 90.0, (0.0, 0.0, 0.0)), 3: (3.0, -30.0, 135.0, (0.0, 0.0, 0.3))}
 POLICIES = ("random", "scripted")
 
@@ -43,7 +44,7 @@ def _use_egl() -> None:
 
 def _camera(task) -> mujoco.MjvCamera:
     cam = mujoco.MjvCamera()
-    cam.distance, cam.elevation, cam.azimuth, lookat = CAMERAS[task.spec.dim]
+    cam.distance, cam.elevation, cam.azimuth, lookat = getattr(task, "RENDER_CAMERA", CAMERAS[task.spec.dim])
     cam.lookat[:] = lookat
     return cam
 
@@ -105,7 +106,10 @@ def make_policy(task, name: str, seed: int = 0) -> Callable[[object], torch.Tens
     """A "random" (uniform in [-1, 1]) or "scripted" (true-state controller) policy."""
     if name == "scripted":
         from hepi.tasks.scripted import scripted_policy
+        from hepi.tasks.scripted_deformable import CONTROLLERS
 
+        if task.NAME in CONTROLLERS:  # deformable controllers read the task's state directly
+            return lambda obs: CONTROLLERS[task.NAME](task)
         return scripted_policy(task)
     if name == "random":
         g = torch.Generator().manual_seed(seed)
