@@ -15,7 +15,11 @@ from torch.autograd import Function
 from torch.nn import functional as F
 from torch.profiler import record_function
 
-BLOCK_ROWS = 1 << 13  # edge-orientation rows per block (2 MiB of float32 at 64 channels: cache-sized)
+# Edge-orientation rows per block. One thread: cache-sized blocks (2 MiB of float32 at 64 channels)
+# are fastest. Several threads: every op is a parallel region whose barrier costs a scheduler slice
+# when the cores are oversubscribed, so fewer, larger blocks win (docs/RESULTS.md, Networks).
+BLOCK_ROWS = 1 << 17
+SERIAL_BLOCK_ROWS = 1 << 13
 # Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
 # temporaries cost more in page faults than the arithmetic on them (glibc returns them to the OS).
 
@@ -39,8 +43,12 @@ def _flat_index(idx: Tensor, Ns: int) -> Tensor:
     return (idx + offset).reshape(-1)
 
 
+def _block_rows() -> int:
+    return min(BLOCK_ROWS, SERIAL_BLOCK_ROWS) if torch.get_num_threads() == 1 else BLOCK_ROWS
+
+
 def _blocks(batch: int, rows_per_graph: int) -> list[slice]:
-    size = max(1, BLOCK_ROWS // max(1, rows_per_graph))
+    size = max(1, _block_rows() // max(1, rows_per_graph))
     return [slice(i, min(i + size, batch)) for i in range(0, batch, size)]
 
 
@@ -255,8 +263,8 @@ class GeluMLP(Function):
 
 
 def _row_blocks(num_rows: int, width: int) -> list[slice]:
-    """Row blocks of about BLOCK_ROWS * 64 elements of a ``width``-wide activation."""
-    size = max(1, BLOCK_ROWS * 64 // width)
+    """Row blocks of about _block_rows() * 64 elements of a ``width``-wide activation."""
+    size = max(1, _block_rows() * 64 // width)
     return [slice(i, min(i + size, num_rows)) for i in range(0, num_rows, size)]
 
 
