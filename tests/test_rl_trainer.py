@@ -100,3 +100,14 @@ def test_cli_errors_list_the_choices(capsys, tmp_path):
     assert code == 2 and "kl, w2, frobenius" in capsys.readouterr().err
     code = train_cli.main([*TINY, "rollout_steps=50", f"runs_root={tmp_path}"])
     assert code == 2 and "multiple of the task's horizon" in capsys.readouterr().err
+
+
+def test_cli_train_then_resume(tmp_path):
+    args = [*TINY, "total_frames=300", "eval.every=0", f"runs_root={tmp_path}"]
+    assert train_cli.main(args) == 0
+    (run_dir,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert (run_dir / "last.pt").is_file() and (run_dir / "best.pt").is_file()
+    assert train_cli.main([f"resume={run_dir}", "total_frames=600"]) == 0
+    assert [r["frames"] for r in read_log(run_dir)] == [300, 600]
+    with pytest.raises(SystemExit):  # bad group value on a resume: Hydra lists the choices
+        train_cli.main([f"resume={run_dir}", "algo=sgd"])

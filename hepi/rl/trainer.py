@@ -319,7 +319,7 @@ class Trainer:
                         "time/fps": batch.size / dt, "time/collect_fraction": t_collect / dt})
         every = self.cfg["eval"]["every"]
         last = self._finished(time.perf_counter() - start)
-        if every and (self.iteration % every == 0 or last):
+        if last or (every and self.iteration % every == 0):  # every = 0: only at the end
             scalars.update({f"eval/{k}": v for k, v in self.evaluate().items()})
         self.wall += time.perf_counter() - start
         scalars["time/wall_s"] = self.wall  # training + evaluation, summed over resumes
