@@ -30,7 +30,7 @@ import torch
 
 from hepi.graph import Graph, NodeSet
 from hepi.tasks.base import BatchedTask
-from hepi.tasks.mjcf import fmt
+from hepi.tasks.mjcf import add_velocity_actuator, fmt
 from hepi.tasks.spec import TaskSpec
 
 GRID = 16  # vertices per side
@@ -133,17 +133,7 @@ def cloth_model(mesh: dict[str, np.ndarray]) -> mujoco.MjModel:
     for g, v in enumerate(mesh["corners"]):
         for axis, joint in zip("xyz", spec.body(f"cloth_{v}").joints, strict=True):
             joint.name = f"g{g}{axis}"
-            spec.add_actuator(
-                name=f"g{g}{axis}",
-                target=joint.name,
-                trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-                gainprm=[GRIPPER_KV] + [0.0] * 9,
-                biasprm=[0.0, 0.0, -GRIPPER_KV] + [0.0] * 7,
-                forcelimited=True,
-                forcerange=[-GRIPPER_FORCE, GRIPPER_FORCE],
-            )
+            add_velocity_actuator(spec, joint, GRIPPER_KV, GRIPPER_FORCE)
     model = spec.compile()
     model.dof_damping[:] = VERTEX_DAMPING
     return model

@@ -9,6 +9,7 @@ Geom slots a shape does not need are filled with tiny non-colliding prisms of th
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 TINY = 1e-4  # m, half-extent of a padding geom's prism
@@ -93,3 +94,19 @@ def polygon_inertia(outline: np.ndarray, mass: float, thickness: float) -> np.nd
     rho = mass / area
     zz = mass * thickness**2 / 12.0
     return np.array([rho * syy + zz, rho * sxx + zz, rho * (sxx + syy), -rho * sxy, 0.0, 0.0])
+
+
+def add_velocity_actuator(spec, joint, kv: float, force: float) -> None:
+    """A force-limited velocity servo on ``joint`` (an MjSpec joint): ctrl is the target joint
+    velocity, force = kv * (ctrl - qvel) clipped to +-force. The actuator takes the joint's name."""
+    spec.add_actuator(
+        name=joint.name,
+        target=joint.name,
+        trntype=mujoco.mjtTrn.mjTRN_JOINT,
+        gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+        biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        gainprm=[kv] + [0.0] * 9,
+        biasprm=[0.0, 0.0, -kv] + [0.0] * 7,
+        forcelimited=True,
+        forcerange=[-force, force],
+    )

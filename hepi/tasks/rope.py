@@ -22,6 +22,7 @@ import torch
 
 from hepi.graph import Graph, NodeSet, knn
 from hepi.tasks.base import BatchedTask
+from hepi.tasks.mjcf import add_velocity_actuator
 from hepi.tasks.spec import TaskSpec
 
 ROPE_RADIUS = 0.025  # m, capsule radius of the rope's edges
@@ -74,17 +75,7 @@ def build_rope_model(n_vertices: int, length: float, obstacles: str = "") -> muj
     for g, body in enumerate((spec.body("rope_0"), spec.body(f"rope_{n_vertices - 1}"))):
         for axis, joint in zip("xy", body.joints, strict=True):
             joint.name = f"g{g}{axis}"
-            spec.add_actuator(
-                name=f"g{g}{axis}",
-                target=joint.name,
-                trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-                gainprm=[GRIPPER_KV] + [0.0] * 9,
-                biasprm=[0.0, 0.0, -GRIPPER_KV] + [0.0] * 7,
-                forcelimited=True,
-                forcerange=[-GRIPPER_FORCE, GRIPPER_FORCE],
-            )
+            add_velocity_actuator(spec, joint, GRIPPER_KV, GRIPPER_FORCE)
     model = spec.compile()
     model.dof_damping[:] = VERTEX_DAMPING
     return model
