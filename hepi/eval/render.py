@@ -2,6 +2,7 @@
 
     hepi render --task rigid-sliding --policy scripted --out sliding.mp4 [--num-envs 4]
                 [--seed 0] [--episodes 1] [--frames-dir DIR]
+    hepi render --run runs/<run dir> [--checkpoint best|last] --out rollout.mp4   # a trained policy
 
 The first few envs of the batch are drawn side by side (a 2 x 2 grid for four); the target
 pose is the translucent green ghost of the object. :func:`render_rollout` takes any
@@ -117,10 +118,30 @@ def make_policy(task, name: str, seed: int = 0) -> Callable[[object], torch.Tens
     raise ValueError(f"unknown policy {name!r}; choose from {list(POLICIES)}")
 
 
+def trained_policy(run_dir: Path, checkpoint: str = "best"):
+    """(task options, policy(obs) -> mean action) of a run's checkpoint, on frozen normalization."""
+    from hepi.rl.trainer import Trainer
+
+    path = run_dir / f"{checkpoint}.pt"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} not found; a run directory holds best.pt and last.pt")
+    trainer = Trainer.from_checkpoint(path, progress=False)
+    trainer.policy.eval()
+
+    @torch.no_grad()
+    def act(obs):
+        mean, _ = trainer.policy.mean_std(trainer.normalizer(obs).to(trainer.device))
+        return mean.float().cpu()
+
+    return trainer.cfg["task"], act
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="hepi render", description="render task rollouts to MP4")
-    parser.add_argument("--task", required=True, help=f"one of {', '.join(hepi.list_tasks())}")
+    parser.add_argument("--task", help=f"one of {', '.join(hepi.list_tasks())} (not with --run)")
     parser.add_argument("--policy", default="scripted", choices=POLICIES)
+    parser.add_argument("--run", type=Path, default=None, help="render this training run's policy")
+    parser.add_argument("--checkpoint", default="best", choices=["best", "last"])
     parser.add_argument("--out", type=Path, required=True, help="output .mp4 (or .gif)")
     parser.add_argument("--num-envs", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
@@ -131,9 +152,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     import imageio.v2 as imageio
 
-    task = hepi.make(args.task, num_envs=args.num_envs, seed=args.seed)
-    frames = render_rollout(task, make_policy(task, args.policy, args.seed), args.episodes,
-                            args.num_envs, args.width, args.height)
+    if args.run is not None:
+        task_cfg, policy = trained_policy(args.run, args.checkpoint)
+        task = hepi.make(task_cfg["id"], num_envs=args.num_envs, seed=args.seed,
+                         **dict(task_cfg.get("options") or {}))
+    elif args.task is None:
+        parser.error("give --task (with --policy random|scripted) or --run <run dir>")
+    else:
+        task = hepi.make(args.task, num_envs=args.num_envs, seed=args.seed)
+        policy = make_policy(task, args.policy, args.seed)
+    frames = render_rollout(task, policy, args.episodes, args.num_envs, args.width, args.height)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fps = round(1.0 / task.dt)
     if args.out.suffix == ".gif":
