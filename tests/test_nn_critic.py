@@ -10,14 +10,7 @@ from hepi.nn import make_critic
 from hepi.nn.critic import invariant_features
 from hepi.nn.synthetic import SPECS, random_graph
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    """Tiny graphs: one intra-op thread is faster, and immune to a busy second core."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _critic_graph(graph: Graph, critic: NodeSet) -> Graph:

@@ -16,13 +16,7 @@ TASKS_3D = ("rigid-insertion", "rigid-insertion-two-agents", "cloth-hanging")
 B = 4
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    """Tiny graphs: one intra-op thread is faster, and immune to a busy second core."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _map_nodes(graph: Graph, fn) -> Graph:

@@ -13,13 +13,7 @@ from hepi.tasks.registry import list_tasks
 NAMES = list(POLICIES)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    """Small graphs: one intra-op thread is faster, and immune to a busy second core."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def test_the_factory_knows_every_model_of_the_paper():
