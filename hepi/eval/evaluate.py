@@ -1,9 +1,13 @@
 """Evaluation on fixed scenes with the policy's mean action, and ``hepi eval <run dir>``.
 
     hepi eval runs/<run> [--checkpoint best|last] [--num-envs N] [--seed S] [--out eval.json]
+                         [--option shapes=[star,heart]] [--option resolution=high] [--noise-std 0.05]
 
 writes ``eval.json`` into the run directory: return_mean, return_std, success_rate,
-num_episodes, the mean return of every reward term, and what was evaluated.
+num_episodes, the mean return of every reward term, and what was evaluated. ``--option`` changes
+a task option for the evaluation only (generalization to unseen shapes or cloth holes,
+high-resolution objects); ``--noise-std`` adds Gaussian noise to the normalized vector inputs
+(robustness).
 """
 
 from __future__ import annotations
@@ -13,17 +17,21 @@ import json
 from pathlib import Path
 
 import torch
+import yaml
 from torch import nn
 
+import hepi
 from hepi.rl.normalize import VecNormalizer
 
 EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
 
 
 @torch.no_grad()
-def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str = "cpu") -> dict[str, float]:
+def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str = "cpu",
+                 noise_std: float = 0.0, seed: int = 0) -> dict[str, float]:
     """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
-    the policy's mean on frozen normalization statistics, without noise.
+    the policy's mean on frozen normalization statistics (with Gaussian noise of ``noise_std``
+    on the normalized vector inputs when it is > 0, drawn from ``seed``).
 
     Returns return_mean, return_std (undiscounted, over envs), success_rate (at the episode's
     last step), num_episodes, and term/<name>: each raw (unweighted) reward term summed over the
@@ -36,8 +44,9 @@ def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str
     ret = torch.zeros(B, dtype=torch.float64)
     terms: dict[str, torch.Tensor] = {}
     info = {}
+    generator = torch.Generator().manual_seed(seed)
     for _ in range(task.spec.horizon):
-        mean, _ = policy.mean_std(normalizer(obs).to(device))
+        mean, _ = policy.mean_std(normalizer(obs, noise_std=noise_std, generator=generator).to(device))
         obs, reward, done, info = task.step(mean.float().cpu())
         ret += reward.double()
         for k, v in info["reward_terms"].items():
@@ -65,7 +74,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--num-envs", type=int, default=None, help="scenes (default: the run's eval size)")
     parser.add_argument("--seed", type=int, default=None, help="scene seed (default: the run's eval seed)")
     parser.add_argument("--out", type=Path, default=None, help="output file (default <run dir>/eval.json)")
+    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                        help="task option for this evaluation (YAML value), e.g. shapes=[star,heart]")
+    parser.add_argument("--noise-std", type=float, default=0.0,
+                        help="Gaussian noise on the normalized vector inputs (robustness)")
     args = parser.parse_args(argv)
+    overrides = {}
+    for item in args.option:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            parser.error(f"--option expects KEY=VALUE, got {item!r}")
+        overrides[key] = yaml.safe_load(value)
     ckpt = args.run_dir / f"{args.checkpoint}.pt"
     if not ckpt.is_file():
         ckpt = args.run_dir / "last.pt"
@@ -73,7 +92,13 @@ def main(argv: list[str] | None = None) -> int:
     cfg = trainer.cfg
     num_envs = args.num_envs or cfg["eval"]["num_envs"]
     seed = cfg["eval"]["seed"] if args.seed is None else args.seed
-    result = trainer.evaluate(num_envs=num_envs, seed=seed)
+    options = {**dict(cfg["task"].get("options") or {}), **overrides}
+    try:
+        task = hepi.make(cfg["task"]["id"], num_envs, seed=seed, **options)
+    except ValueError as exc:
+        parser.error(str(exc))
+    result = run_episodes(task, trainer.policy, trainer.normalizer, str(trainer.device), args.noise_std, seed)
+    result.update({"task_options": options, "noise_std": args.noise_std})
     result.update({"checkpoint": str(ckpt), "frames": trainer.frames, "iteration": trainer.iteration,
                    "task": cfg["task"]["id"], "model": cfg["model"]["name"], "algo": cfg["algo"]["name"],
                    "seed": cfg["seed"], "eval_seed": seed})
