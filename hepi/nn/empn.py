@@ -13,7 +13,7 @@ import torch
 from torch import Tensor, nn
 
 from hepi.graph import Graph
-from hepi.nn.heads import ContextualStd, GaussianPolicy
+from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, obj_edges
 from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, orientation_grid, readout
 from hepi.tasks.spec import TaskSpec
@@ -30,7 +30,8 @@ class EMPN(GaussianPolicy):
     """Homogeneous equivariant message passing (num_layers steps); ``heads`` > 0: attention."""
 
     def __init__(self, spec: TaskSpec, ori_dim: int = 16, hidden: int = 64, k: int | None = None,
-                 num_layers: int = 2, widening: int = 4, degree: int = 2, heads: int = 0):
+                 num_layers: int = 2, widening: int = 4, degree: int = 2, heads: int = 0,
+                 init_std: float = INIT_STD):
         super().__init__(spec)
         if num_layers < 1:
             raise ValueError(f"num_layers: must be >= 1, got {num_layers}")
@@ -43,7 +44,7 @@ class EMPN(GaussianPolicy):
         self.kernel = Kernel(spec.dim, degree, hidden, hidden)
         self.layers = nn.ModuleList(ConvNeXtBlock(hidden, hidden, widening, heads) for _ in range(num_layers))
         self.readout = nn.Linear(hidden, 2 * n_vec)
-        self.std = ContextualStd(hidden, n_vec, dim)
+        self.std = ContextualStd(hidden, n_vec, dim, init_std)
 
     def _embed(self, scalar: Tensor, vec: Tensor) -> Tensor:
         scalar, vec = _pad_last(scalar, self.num_scalar), _pad_last(vec, self.num_vec, dim=2)

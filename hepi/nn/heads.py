@@ -20,16 +20,18 @@ class ContextualStd(nn.Module):
 
     latent [B, A, H] -> std [B, A, n_vec, dim] = softplus(W latent + offset) + MIN_STD, the same for
     every component of a vector (isotropic, so a rotated scene gets the rotated distribution).
-    Initially W = 0, so the std starts at INIT_STD everywhere.
+    Initially W = 0, so the std starts at ``init_std`` everywhere.
     """
 
-    def __init__(self, hidden: int, n_vec: int, dim: int):
+    def __init__(self, hidden: int, n_vec: int, dim: int, init_std: float = INIT_STD):
         super().__init__()
+        if not init_std > MIN_STD:
+            raise ValueError(f"init_std: must be > {MIN_STD}, got {init_std!r}")
         self.dim = dim
         self.linear = nn.Linear(hidden, n_vec)
         nn.init.zeros_(self.linear.weight)
         nn.init.zeros_(self.linear.bias)
-        self.offset = math.log(math.expm1(INIT_STD - MIN_STD))
+        self.offset = math.log(math.expm1(init_std - MIN_STD))
 
     def forward(self, latent: Tensor) -> Tensor:
         std = nn.functional.softplus(self.linear(latent) + self.offset) + MIN_STD  # [B, A, n_vec]

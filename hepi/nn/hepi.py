@@ -15,7 +15,7 @@ from __future__ import annotations
 from torch import Tensor, nn
 
 from hepi.graph import Graph
-from hepi.nn.heads import ContextualStd, GaussianPolicy
+from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, nearest_obj, obj_edges
 from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, orientation_grid, readout
 from hepi.tasks.spec import TaskSpec
@@ -31,7 +31,7 @@ class HEPi(GaussianPolicy):
 
     def __init__(self, spec: TaskSpec, ori_dim: int = 16, hidden: int = 64, k: int | None = None,
                  num_layers: int = 2, widening: int = 4, degree: int = 2, heads: int = 0,
-                 vn_k: int | None = None):
+                 vn_k: int | None = None, init_std: float = INIT_STD):
         super().__init__(spec)
         if num_layers < 1:
             raise ValueError(f"num_layers: must be >= 1, got {num_layers}")
@@ -58,7 +58,7 @@ class HEPi(GaussianPolicy):
         self.global_kernel = kernel()
         self.act_global = block()
         self.readout = nn.Linear(hidden, 2 * n_vec)
-        self.std = ContextualStd(hidden, n_vec, dim)
+        self.std = ContextualStd(hidden, n_vec, dim, init_std)
 
     def actuator_features(self, graph: Graph) -> Tensor:
         """Final actuator features on the grid: [B, A, O, hidden]."""

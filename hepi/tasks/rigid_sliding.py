@@ -12,6 +12,10 @@ yaw rate is w = YAW_GAIN * (r x v_perp) / |r|^2 (z part), with the lever r chose
       vector feature "lever"): well conditioned everywhere and SE(2)-equivariant.
   "target": r = gripper position relative to the target (the reference rule, gain 20), which is
       ill-conditioned near the goal; the rate is clipped to +-YAW_RATE_LIMIT.
+
+Actuator vector features: pos (relative to the target), vel, lever, and goal_heading (the target
+pose's body x axis; our addition to the paper's type / position / velocity / angular velocity, so
+that the yaw error is an equivariant input: v2 = goal_heading gives w = gain * sin(yaw error)).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from hepi.tasks.rigid import (
     PLANAR_JOINTS,
     RigidTask,
     joints_xml,
+    quat_to_mat,
     scene_xml,
     velocity_actuators,
     yaw_quat,
@@ -53,7 +58,7 @@ class RigidSliding(RigidTask):
     ACTION = (1, 2)
     NUM_ACT = 1
     N_LAST = 2
-    ACT_VEC = ("pos", "vel", "lever")
+    ACT_VEC = ("pos", "vel", "lever", "goal_heading")
     ACT_SCALAR = ("yaw_rate",)
     REWARD_WEIGHTS = {
         "goal": (-0.8, -4.0),
@@ -114,7 +119,8 @@ class RigidSliding(RigidTask):
         pos, _ = self.object_pose()
         vel = np.zeros((B, 3))
         vel[:, :2] = self.qvel[:, :2]
-        act_vec = np.stack([pos - self.goal_pos, vel, self.lever()], axis=1)[:, None]
+        goal_heading = quat_to_mat(self.goal_quat)[:, :, 0]
+        act_vec = np.stack([pos - self.goal_pos, vel, self.lever(), goal_heading], axis=1)[:, None]
         return np.zeros((B, 1, 0, 3)), pos[:, None], act_vec, self.qvel[:, None, 2:3]
 
     def reward_terms(self, action, prev_action):
