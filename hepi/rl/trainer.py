@@ -4,7 +4,7 @@ checkpoints that resume exactly, JSONL + TensorBoard logs and a progress bar.
 
 The configuration is a plain dict (from Hydra, see ``configs/``) with the keys of
 ``configs/config.yaml``. A run lives in one directory: ``config.yaml``, ``last.pt`` (resumable),
-``best.pt`` (best evaluation return), ``log.jsonl``, ``tb/``.
+``best.pt`` (best evaluation success rate, ties broken by return), ``log.jsonl``, ``tb/``.
 
 Each iteration collects ``rollout_steps`` (a multiple of the horizon) steps of ``num_envs`` envs,
 so iterations end at episode boundaries, where the task has just drawn new scenes. The
@@ -100,7 +100,7 @@ class Trainer:
         self.opt_critic = torch.optim.Adam(self.critic.parameters(), lr=cfg["lr_critic"], **adam)
         self.generator = torch.Generator().manual_seed(cfg["seed"])
         self.iteration, self.frames, self.elapsed, self.wall = 0, 0, 0.0, 0.0
-        self.best_return = -math.inf
+        self.best_success, self.best_return = -math.inf, -math.inf
         self._eval_task = None
         self._task_rng_before_reset: dict | None = None
         self.obs: Graph = self.task.reset()
@@ -219,7 +219,8 @@ class Trainer:
             "opt_actor": self.opt_actor.state_dict(),
             "opt_critic": self.opt_critic.state_dict(),
             "counters": {"iteration": self.iteration, "frames": self.frames, "elapsed": self.elapsed,
-                         "wall": self.wall, "best_return": self.best_return},
+                         "wall": self.wall, "best_return": self.best_return,
+                         "best_success": self.best_success},
             "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state(),
                     "task_before_reset": self._task_rng_before_reset},
         })
@@ -235,6 +236,7 @@ class Trainer:
         self.iteration, self.frames = c["iteration"], c["frames"]
         self.elapsed, self.wall = c["elapsed"], c["wall"]
         self.best_return = c["best_return"]
+        self.best_success = c["best_success"]
         checkpoint.set_global_rng_state(state["rng"]["global"])
         self.generator.set_state(state["rng"]["sampler"])
         rng = state["rng"]["task_before_reset"]
@@ -283,9 +285,11 @@ class Trainer:
                 finished = self._finished()
                 if self.iteration % self.cfg["checkpoint_every"] == 0 or finished:
                     self.save("last", self._snapshot)
-                if "eval/return_mean" in scalars and scalars["eval/return_mean"] > self.best_return:
+                if "eval/return_mean" in scalars and self._is_best(scalars):
+                    self.best_success = scalars["eval/success_rate"]
                     self.best_return = scalars["eval/return_mean"]
-                    self._snapshot["counters"]["best_return"] = self.best_return
+                    self._snapshot["counters"].update(best_success=self.best_success,
+                                                      best_return=self.best_return)
                     self.save("best", self._snapshot)
                     self.save("last", self._snapshot)
                 bar.update(self.frames, scalars)
@@ -299,6 +303,11 @@ class Trainer:
             bar.close()
             logger.close()
         return scalars
+
+    def _is_best(self, scalars: dict[str, float]) -> bool:
+        """Whether this evaluation beats the best so far: higher success rate, then higher return."""
+        score = (scalars["eval/success_rate"], scalars["eval/return_mean"])
+        return score > (self.best_success, self.best_return)
 
     def _finished(self, running_s: float = 0.0) -> bool:
         """True once total_frames are done or the wall-clock budget max_minutes (if set) is spent."""
