@@ -30,6 +30,26 @@ RIGID_TASKS = ("rigid-sliding", "rigid-pushing", "rigid-insertion", "rigid-inser
 DEFAULT_OUT = Path(__file__).parent / "results" / "env_throughput.json"
 
 
+RATIO_NOTE = "ratio = bare Batch.step time / env time over the same physics steps (1.0 = no overhead)"
+
+
+def machine() -> dict:
+    """What the figures were measured on."""
+    return {"platform": platform.platform(), "processor": platform.processor(),
+            "cpu_count": os.cpu_count(), "mujoco": mujoco.__version__, "torch": torch.__version__}
+
+
+def measure_sizes(task_id: str, sizes: list[int], repeats: int) -> list[dict]:
+    """:func:`measure` at each batch size, printing a table row per size."""
+    rows = []
+    for n in sizes:
+        r = measure(task_id, n, repeats)
+        rows.append(r)
+        print(f"{task_id:<28}{n:>6}{r['env_frames_per_s']:>14.0f}{r['env_physics_steps_per_s']:>12.0f}"
+              f"{r['bare_physics_steps_per_s']:>13.0f}{r['ratio']:>7.2f}", flush=True)
+    return rows
+
+
 def measure(task_id: str, num_envs: int, repeats: int, seed: int = 0) -> dict:
     """Mean env episode time and mean bare replay time (s), and the ratio of throughputs."""
     task = hepi.make(task_id, num_envs, seed=seed)
@@ -93,20 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
-    rows = []
     print(f"{'task':<28}{'B':>6}{'env frames/s':>14}{'env phys/s':>12}{'bare phys/s':>13}{'ratio':>7}")
-    for task_id in args.tasks:
-        for n in args.sizes:
-            r = measure(task_id, n, args.repeats)
-            rows.append(r)
-            print(f"{task_id:<28}{n:>6}{r['env_frames_per_s']:>14.0f}{r['env_physics_steps_per_s']:>12.0f}"
-                  f"{r['bare_physics_steps_per_s']:>13.0f}{r['ratio']:>7.2f}", flush=True)
-    result = {
-        "machine": {"platform": platform.platform(), "processor": platform.processor(),
-                    "cpu_count": os.cpu_count(), "mujoco": mujoco.__version__, "torch": torch.__version__},
-        "note": "ratio = bare Batch.step time / env time over the same physics steps (1.0 = no overhead)",
-        "results": rows,
-    }
+    rows = [r for task_id in args.tasks for r in measure_sizes(task_id, args.sizes, args.repeats)]
+    result = {"machine": machine(), "note": RATIO_NOTE, "results": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print(f"wrote {args.out}")

@@ -15,18 +15,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 from pathlib import Path
 
-import mujoco
 import torch
 
 import hepi
 
 sys.path.insert(0, str(Path(__file__).parent))
-from env_throughput import measure  # noqa: E402
+from env_throughput import RATIO_NOTE, machine, measure_sizes  # noqa: E402
 
 TASKS = ("rope-closing", "rope-shaping", "cloth-hanging")
 DEFAULT_OUT = Path(__file__).parent / "results" / "env_throughput_deformable.json"
@@ -77,23 +75,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     torch.set_num_threads(1)  # the graphs are small; more threads only contend
     rows, memory = [], {}
-    print(f"{'task':<16}{'B':>6}{'env frames/s':>14}{'env phys/s':>12}{'bare phys/s':>13}{'ratio':>7}")
+    print(f"{'task':<28}{'B':>6}{'env frames/s':>14}{'env phys/s':>12}{'bare phys/s':>13}{'ratio':>7}")
     for task_id in args.tasks:
-        for n in args.sizes:
-            r = measure(task_id, n, args.repeats)
-            rows.append(r)
-            print(f"{task_id:<16}{n:>6}{r['env_frames_per_s']:>14.0f}{r['env_physics_steps_per_s']:>12.0f}"
-                  f"{r['bare_physics_steps_per_s']:>13.0f}{r['ratio']:>7.2f}", flush=True)
+        rows += measure_sizes(task_id, args.sizes, args.repeats)
         if len(args.sizes) > 1:
             memory[task_id] = round(memory_per_env(task_id, min(args.sizes), max(args.sizes)), 1)
-            print(f"{task_id:<16} memory per env: {memory[task_id]} KiB", flush=True)
-    result = {
-        "machine": {"platform": platform.platform(), "processor": platform.processor(),
-                    "cpu_count": os.cpu_count(), "mujoco": mujoco.__version__, "torch": torch.__version__},
-        "note": "ratio = bare Batch.step time / env time over the same physics steps (1.0 = no overhead)",
-        "results": rows,
-        "memory_per_env_kib": memory,
-    }
+            print(f"{task_id:<28} memory per env: {memory[task_id]} KiB", flush=True)
+    result = {"machine": machine(), "note": RATIO_NOTE, "results": rows, "memory_per_env_kib": memory}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"wrote {args.out}")
