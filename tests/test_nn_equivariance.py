@@ -170,3 +170,19 @@ def test_non_equivariant_baselines_fail_the_rotation_test(name, task):
     error = rotation_error(name, task)
     assert error > 0.5
     assert error > 3 * rotation_error("hepi", task, 16)
+
+
+@pytest.mark.parametrize("name", ("hepi", "hepi-attention", "empn"))
+def test_bfloat16_precision_stays_close_to_float32_and_approximately_equivariant(name):
+    """Mixed precision: the action mean within bf16 round-off of float32, symmetries to that level."""
+    spec, policy32, graph = _setup(name, "rigid-sliding", dtype=torch.float32, ori_dim=8)
+    _, policy16, _ = _setup(name, "rigid-sliding", dtype=torch.float32, ori_dim=8, precision="bfloat16")
+    m32, s32 = policy32.mean_std(graph)
+    m16, s16 = policy16.mean_std(graph)
+    assert m16.dtype == s16.dtype == torch.float32
+    rel = ((m16 - m32).norm() / m32.norm()).item()
+    assert 0 < rel < 3e-2  # not bit-equal: the bf16 path really ran
+    assert ((s16 - s32).norm() / s32.norm()).item() < 3e-2
+    R = _rot_z(2 * math.pi * 3 / 8).float()
+    m_rot, _ = policy16.mean_std(_transform(graph, R, torch.tensor([0.4, -0.2, 0.0])))
+    assert ((m_rot - _rotate_action(m16, R)).norm() / m16.norm()).item() < 3e-2

@@ -1,5 +1,7 @@
 """The memory-lean autograd functions equal the plain compositions, in values and gradients."""
 
+import copy
+
 import pytest
 import torch
 from torch.nn import functional as F
@@ -59,9 +61,10 @@ def test_fibre_mix_matches_einsum_and_gradcheck():
     g = torch.Generator().manual_seed(1)
     x = torch.randn(2, 3, 5, 4, generator=g, dtype=D64, requires_grad=True)
     k = torch.randn(5, 5, 4, generator=g, dtype=D64, requires_grad=True)
-    ref = torch.einsum("bnoc,poc->bnpc", x, k) / 5
-    torch.testing.assert_close(fibre_mix(x, k), ref)
-    assert torch.autograd.gradcheck(fibre_mix, (x, k))
+    bias = torch.randn(4, generator=g, dtype=D64, requires_grad=True)
+    ref = torch.einsum("bnoc,poc->bnpc", x, k) / 5 + bias
+    torch.testing.assert_close(fibre_mix(x, k, bias), ref)
+    assert torch.autograd.gradcheck(fibre_mix, (x, k, bias))
 
 
 @pytest.mark.parametrize("out_gelu", (False, True))
@@ -76,3 +79,52 @@ def test_gelu_mlp_matches_the_sequential_and_gradcheck(out_gelu, block_rows, mon
     torch.testing.assert_close(gelu_mlp(x, first, second, out_gelu), ref)
     params = (x, first.weight, first.bias, second.weight, second.bias)
     assert torch.autograd.gradcheck(lambda *a: kernels.GeluMLP.apply(*a, out_gelu), params)
+
+
+def _rel(a: torch.Tensor, b: torch.Tensor) -> float:
+    return ((a.double() - b.double()).norm() / b.double().norm()).item()
+
+
+@pytest.mark.parametrize("complete", (False, True))
+def test_bfloat16_spatial_conv_is_close_to_float64_and_keeps_float32_gradients(complete, monkeypatch):
+    monkeypatch.setattr(kernels, "BLOCK_ROWS", 200)  # several blocks
+    g = torch.Generator().manual_seed(3)
+    B, Ns, K, O, P, H, C = 6, 9, 3, 8, 6, 32, 16
+    embed = torch.nn.Sequential(torch.nn.Linear(P, H), torch.nn.GELU(), torch.nn.Linear(H, H),
+                                torch.nn.GELU())
+    kernel = torch.nn.Linear(H, C, bias=False)
+    x = torch.randn(B, Ns, O, C, generator=g, requires_grad=True)
+    valid = (torch.rand(B, Ns if not complete else 2, K if not complete else Ns, generator=g) > 0.3).float()
+    idx = None if complete else torch.where(valid > 0, torch.randint(0, Ns, valid.shape, generator=g), Ns)
+    poly = torch.randn(*valid.shape, O, P, generator=g)
+    params = [x, *embed.parameters(), kernel.weight]
+    out = spatial_conv(poly, embed, kernel, x, idx, valid, torch.bfloat16)
+    assert out.dtype == torch.bfloat16
+    grad = torch.randn(out.shape, generator=g)
+    grads = _grads(out, params, grad.bfloat16())
+    embed64, kernel64 = copy.deepcopy(embed).double(), copy.deepcopy(kernel).double()
+    x64 = x.detach().double().requires_grad_()
+    ref = _reference_conv(poly.double(), embed64, kernel64, x64, idx, valid.double())
+    assert _rel(out, ref) < 2e-2
+    ref_grads = _grads(ref, [x64, *embed64.parameters(), kernel64.weight], grad.double())
+    for a, b in zip(grads, ref_grads, strict=True):
+        assert a.dtype == torch.float32  # gradients in the parameters' and inputs' dtype
+        assert _rel(a, b) < 3e-2
+
+
+def test_bfloat16_gelu_mlp_and_fibre_mix_are_close_to_float64():
+    g = torch.Generator().manual_seed(4)
+    first, second = torch.nn.Linear(16, 64), torch.nn.Linear(64, 16)
+    x = torch.randn(5, 7, 8, 16, generator=g, requires_grad=True)
+    out = gelu_mlp(x, first, second, False, torch.bfloat16)
+    (d_x,) = torch.autograd.grad(out.float().square().sum(), [x])
+    first, second = copy.deepcopy(first).double(), copy.deepcopy(second).double()
+    x64 = x.detach().double().requires_grad_()
+    ref = second(F.gelu(first(x64)))
+    (d_ref,) = torch.autograd.grad(ref.square().sum(), [x64])
+    assert out.dtype == torch.bfloat16 and _rel(out, ref) < 2e-2
+    assert d_x.dtype == torch.float32 and _rel(d_x, d_ref) < 3e-2
+    k = torch.randn(8, 8, 16, generator=g)
+    bias = torch.randn(16, generator=g)
+    mixed = fibre_mix(x, k, bias, torch.bfloat16)
+    assert _rel(mixed, torch.einsum("bnoc,poc->bnpc", x.double(), k.double()) / 8 + bias.double()) < 2e-2

@@ -110,6 +110,8 @@ def test_unknown_names_and_options_are_rejected():
         make_policy("hepi", object())
     with pytest.raises(ValueError, match="unknown option"):
         make_critic(spec, ori_dim=8)
+    with pytest.raises(ValueError, match="precision: unknown value 'fp16'; allowed: float32, bfloat16"):
+        make_policy("hepi", spec, precision="fp16")
 
 
 def test_a_spec_the_models_cannot_serve_is_rejected():

@@ -17,7 +17,15 @@ from torch import Tensor, nn
 from hepi.graph import Graph
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, nearest_obj, obj_edges
-from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, orientation_grid, readout
+from hepi.nn.ponita import (
+    ConvNeXtBlock,
+    Kernel,
+    compute_dtype,
+    lift,
+    make_neighbours,
+    orientation_grid,
+    readout,
+)
 from hepi.tasks.spec import TaskSpec
 
 
@@ -26,13 +34,15 @@ class HEPi(GaussianPolicy):
 
     ori_dim: orientations in the grid; hidden: channels; k: kNN override (None = graph edges);
     num_layers: message-passing steps (num_layers - 1 object-object layers, then the actuator
-    layer); widening: ConvNeXt factor; degree: polynomial basis degree.
+    layer); widening: ConvNeXt factor; degree: polynomial basis degree; precision: "float32" or
+    "bfloat16" (mixed precision convolutions and MLPs, see ponita.compute_dtype).
     """
 
     def __init__(self, spec: TaskSpec, ori_dim: int = 16, hidden: int = 64, k: int | None = None,
                  num_layers: int = 2, widening: int = 4, degree: int = 2, heads: int = 0,
-                 vn_k: int | None = None, init_std: float = INIT_STD):
+                 vn_k: int | None = None, init_std: float = INIT_STD, precision: str = "float32"):
         super().__init__(spec)
+        compute = compute_dtype(precision)
         if num_layers < 1:
             raise ValueError(f"num_layers: must be >= 1, got {num_layers}")
         if vn_k is not None and vn_k < 1:
@@ -45,7 +55,7 @@ class HEPi(GaussianPolicy):
             return Kernel(spec.dim, degree, hidden, hidden)
 
         def block(attention: bool = True) -> ConvNeXtBlock:
-            return ConvNeXtBlock(hidden, hidden, widening, heads if attention else 0)
+            return ConvNeXtBlock(hidden, hidden, widening, heads if attention else 0, compute)
 
         self.embed_obj = nn.Linear(len(spec.obj_scalar) + len(spec.obj_vec), hidden, bias=False)
         self.embed_act = nn.Linear(len(spec.act_scalar) + len(spec.act_vec), hidden, bias=False)

@@ -5,6 +5,12 @@ the gathered sender features, activations) alive until the backward pass. These 
 only their inputs and recompute the cheap intermediates in backward, in blocks of graphs, so the
 largest temporaries are ``block`` graphs wide. Each matches the plain composition exactly
 (tests/test_nn_kernels.py checks values and gradients against it).
+
+Precision: each function takes ``compute``, the dtype of its GEMMs and elementwise work (None =
+the input's dtype). With ``torch.bfloat16`` the inputs and weights are rounded to bfloat16 block by
+block (AMX / tensor-core GEMMs with float32 accumulation inside each product), while outputs, the
+gradients stay in the parameters' and inputs' dtypes; outputs are in the compute dtype (callers add
+them to a float32 residual stream).
 """
 
 from __future__ import annotations
@@ -31,10 +37,13 @@ def gather_rows(x: Tensor, idx: Tensor) -> Tensor:
     return _padded_rows(x).index_select(0, _flat_index(idx, Ns)).view(B, Nd, K, *x.shape[2:])
 
 
-def _padded_rows(x: Tensor) -> Tensor:
-    """x [B, Ns, *F] with a zero row appended per graph, as rows [B (Ns + 1), prod F]."""
-    B = x.shape[0]
-    return torch.cat([x, x.new_zeros(B, 1, *x.shape[2:])], dim=1).reshape(B * (x.shape[1] + 1), -1)
+def _padded_rows(x: Tensor, dtype: torch.dtype | None = None) -> Tensor:
+    """x [B, Ns, *F] with a zero row appended per graph, as rows [B (Ns + 1), prod F], in one pass."""
+    B, Ns = x.shape[:2]
+    rows = x.new_empty(B, Ns + 1, *x.shape[2:], dtype=dtype or x.dtype)
+    rows[:, :Ns].copy_(x)
+    rows[:, Ns].zero_()
+    return rows.view(B * (Ns + 1), -1)
 
 
 def _flat_index(idx: Tensor, Ns: int) -> Tensor:
@@ -60,16 +69,41 @@ def _gelu_backward(grad: Tensor, pre: Tensor, out: Tensor) -> Tensor:
     return torch.ops.aten.gelu_backward.grad_input(grad, pre, grad_input=out)
 
 
+def _cast(dtype: torch.dtype, *tensors: Tensor) -> tuple[Tensor, ...]:
+    """The tensors in ``dtype`` (the same objects where they already are)."""
+    return tuple(t.to(dtype) for t in tensors)
+
+
+def _contiguous(x: Tensor, dtype: torch.dtype) -> Tensor:
+    """x as a contiguous tensor of ``dtype``, in one copy (``.to`` keeps a strided layout)."""
+    if x.dtype == dtype:
+        return x.contiguous()
+    return torch.empty(x.shape, dtype=dtype, device=x.device).copy_(x)
+
+
+def _acc_mm(acc: Tensor, a: Tensor, b: Tensor) -> None:
+    """acc += a @ b; ``a`` and ``b`` may be in a lower precision than the accumulator."""
+    if a.dtype == acc.dtype:
+        acc.addmm_(a, b)
+    else:
+        acc += torch.mm(a, b)
+
+
+def _acc_colsum(acc: Tensor, a: Tensor) -> None:
+    """acc += a.sum(0), summed in the accumulator's dtype."""
+    acc += a.sum(0, dtype=acc.dtype)
+
+
 class _Workspace:
     """Reusable [rows, width] buffers for the blocks of one call: ``take(name, rows, width)``."""
 
-    def __init__(self, like: Tensor, rows: int):
-        self.like, self.rows, self.buffers = like, rows, {}
+    def __init__(self, rows: int, dtype: torch.dtype, device: torch.device):
+        self.rows, self.dtype, self.device, self.buffers = rows, dtype, device, {}
 
     def take(self, name: str, rows: int, width: int) -> Tensor:
         buf = self.buffers.get(name)
         if buf is None or buf.shape[1] != width:
-            buf = self.buffers[name] = self.like.new_empty(self.rows, width)
+            buf = self.buffers[name] = torch.empty(self.rows, width, dtype=self.dtype, device=self.device)
         return buf[:rows]
 
 
@@ -81,157 +115,212 @@ class SpatialConv(Function):
 
     poly [B, Nd, K, O, P] polynomial invariants; w1 [H, P], b1 [H], w2 [D, H], b2 [D], wk [C, D];
     x [B, Ns, O, C]; idx [B, Nd, K] long indices into x (Ns = a zero row; ``valid`` None), or
-    None = complete (K = Ns, ``valid`` [B, Nd, K] float). Saves only its inputs.
+    None = complete (K = Ns, ``valid`` [B, Nd, K] float). ``compute``: see the module docstring.
+    Saves only its inputs.
     """
 
     @staticmethod
     def forward(ctx, poly: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, wk: Tensor, x: Tensor,
-                idx: Tensor | None, valid: Tensor | None) -> Tensor:
+                idx: Tensor | None, valid: Tensor | None, compute: torch.dtype | None = None) -> Tensor:
         B, Nd, K, O, P = poly.shape
-        C, Ns = x.shape[-1], x.shape[1]
-        out = x.new_empty(B, Nd, O, C)
+        C = x.shape[-1]
+        cdt = compute or x.dtype
+        out = x.new_empty(B, Nd, O, C, dtype=cdt)
         blocks = _blocks(B, Nd * K * O)
-        ws = _Workspace(x, (blocks[0].stop - blocks[0].start) * Nd * K * O)
-        x_rows = None if idx is None else _padded_rows(x)
+        ws = _Workspace((blocks[0].stop - blocks[0].start) * Nd * K * O, cdt, x.device)
+        mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
+        senders = _Senders(x, idx, valid, ws)
         for s in blocks:
             n = s.stop - s.start
             rows = n * Nd * K * O
-            basis = _SpatialBasis.forward(ws, poly[s].reshape(rows, P), w1, b1, w2, b2)
+            basis = mlp.forward(poly[s].reshape(rows, P))
             with record_function("kernel_projection"):
-                kernel = torch.mm(basis, wk.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
+                kernel = torch.mm(basis, wk_c.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
             with record_function("spatial_aggregation"):
-                if idx is None:
-                    kernel.mul_(valid[s, :, :, None, None]).mul_(x[s, None])
-                else:
-                    xs = torch.index_select(x_rows, 0, _flat_index(idx[s], Ns) + s.start * (Ns + 1),
-                                            out=ws.take("xs", n * Nd * K, O * C))
-                    kernel.mul_(xs.view(n, Nd, K, O, C))
+                kernel.mul_(senders.block(s))
                 torch.sum(kernel, dim=2, out=out[s])
         ctx.save_for_backward(poly, w1, b1, w2, b2, wk, x, idx, valid)
+        ctx.compute = cdt
         return out
 
     @staticmethod
     def backward(ctx, grad: Tensor):
         poly, w1, b1, w2, b2, wk, x, idx, valid = ctx.saved_tensors
+        cdt = ctx.compute
         B, Nd, K, O, P = poly.shape
-        D, C, Ns = w2.shape[0], wk.shape[0], x.shape[1]
-        d_w1, d_b1, d_w2, d_b2, d_wk = (torch.zeros_like(t) for t in (w1, b1, w2, b2, wk))
-        need_x = ctx.needs_input_grad[6]
+        C = wk.shape[0]
+        d_wk = torch.zeros_like(wk)
         blocks = _blocks(B, Nd * K * O)
-        ws = _Workspace(x, (blocks[0].stop - blocks[0].start) * Nd * K * O)
-        x_rows = None if idx is None else _padded_rows(x)
-        d_x_rows = x.new_zeros(B * (Ns + 1), O * C) if need_x and idx is not None else None
-        d_x = torch.zeros_like(x) if need_x and idx is None else None
+        ws = _Workspace((blocks[0].stop - blocks[0].start) * Nd * K * O, cdt, x.device)
+        mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
+        senders = _Senders(x, idx, valid, ws, need_grad=ctx.needs_input_grad[6])
         grad = grad.contiguous()
         for s in blocks:
             n = s.stop - s.start
             rows = n * Nd * K * O
-            p = poly[s].reshape(rows, P)
-            basis = _SpatialBasis.forward(ws, p, w1, b1, w2, b2)
-            g = grad[s, :, None]  # [n, Nd, 1, O, C]
+            basis = mlp.forward(poly[s].reshape(rows, P))
+            g = grad[s, :, None].to(cdt)  # [n, Nd, 1, O, C]
             with record_function("spatial_aggregation"):
-                gv = g if idx is not None else g * valid[s, :, :, None, None]
-                if idx is None:
-                    d_kernel = torch.mul(x[s, None], gv, out=ws.take("xs", rows, C).view(n, Nd, K, O, C))
-                else:
-                    flat = _flat_index(idx[s], Ns) + s.start * (Ns + 1)
-                    xs = torch.index_select(x_rows, 0, flat, out=ws.take("xs", n * Nd * K, O * C))
-                    d_kernel = xs.view(n, Nd, K, O, C).mul_(gv)
-                d_kernel = d_kernel.view(rows, C)
+                d_kernel = ws.take("d_kernel", rows, C)
+                torch.mul(senders.block(s), g, out=d_kernel.view(n, Nd, K, O, C))
             with record_function("kernel_projection"):
-                d_wk.addmm_(d_kernel.T, basis)
-                d_basis = torch.mm(d_kernel, wk, out=ws.take("d_basis", rows, D))
-                d_xs = torch.mm(basis, wk.T, out=ws.take("kernel", rows, C)) if need_x else None
-            if need_x:
+                _acc_mm(d_wk, d_kernel.T, basis)
+                d_basis = torch.mm(d_kernel, wk_c, out=ws.take("d_basis", rows, D := wk.shape[1]))
+                if senders.need_grad:
+                    kernel = torch.mm(basis, wk_c.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
+            if senders.need_grad:
                 with record_function("spatial_aggregation"):
-                    d_xs = d_xs.view(n, Nd, K, O, C).mul_(gv)
-                    if idx is None:
-                        torch.sum(d_xs, dim=1, out=d_x[s])
-                    else:
-                        d_x_rows.index_add_(0, flat, d_xs.view(n * Nd * K, O * C))
-            _SpatialBasis.backward(ws, p, d_basis, w2, (d_w1, d_b1, d_w2, d_b2))
-        if d_x_rows is not None:
-            d_x = d_x_rows.view(B, Ns + 1, O, C)[:, :Ns]
-        return None, d_w1, d_b1, d_w2, d_b2, d_wk, d_x, None, None
+                    senders.add_grad(s, kernel.mul_(g))
+            mlp.backward(d_basis.view(rows, D))
+        return None, *mlp.grads(), d_wk, senders.grad(), None, None, None
+
+
+class _Senders:
+    """Sender features per block of graphs, in the workspace's dtype, and their gradient.
+
+    Index neighbourhoods gather from x as padded rows (a zero row per graph for invalid slots);
+    complete neighbourhoods broadcast each graph's senders, times the validity mask.
+    """
+
+    def __init__(self, x: Tensor, idx: Tensor | None, valid: Tensor | None, ws: _Workspace,
+                 need_grad: bool = False):
+        self.x, self.idx, self.ws, self.need_grad = x, idx, ws, need_grad
+        B, Ns, O, C = x.shape
+        if idx is None:
+            self.valid = valid.to(ws.dtype)[..., None, None]  # [B, Nd, K, 1, 1]
+            self.d_x = torch.empty_like(x) if need_grad else None  # every block writes its graphs
+        else:
+            self.rows = _padded_rows(x, ws.dtype)
+            self.d_rows = torch.zeros_like(self.rows) if need_grad else None
+
+    def block(self, s: slice) -> Tensor:
+        """Senders of graphs ``s`` per slot: [n, Nd, K, O, C] (zero on invalid slots), a workspace buffer."""
+        n, (_, Ns, O, C) = s.stop - s.start, self.x.shape
+        if self.idx is None:
+            Nd = self.valid.shape[1]
+            out = self.ws.take("xs", n * Nd * Ns, O * C).view(n, Nd, Ns, O, C)
+            return torch.mul(self.x[s, None], self.valid[s], out=out)
+        Nd, K = self.idx.shape[1:]
+        self.flat = _flat_index(self.idx[s], Ns) + s.start * (Ns + 1)
+        xs = torch.index_select(self.rows, 0, self.flat, out=self.ws.take("xs", n * Nd * K, O * C))
+        return xs.view(n, Nd, K, O, C)
+
+    def add_grad(self, s: slice, d_xs: Tensor) -> None:
+        """Accumulate the gradient of block ``s``'s slots, d_xs [n, Nd, K, O, C] (unmasked)."""
+        if self.idx is None:
+            torch.sum(d_xs.mul_(self.valid[s]), dim=1, dtype=self.d_x.dtype, out=self.d_x[s])
+        else:
+            self.d_rows.index_add_(0, self.flat, d_xs.view(-1, self.rows.shape[1]))
+
+    def grad(self) -> Tensor | None:
+        if not self.need_grad:
+            return None
+        if self.idx is None:
+            return self.d_x
+        B, Ns, O, C = self.x.shape
+        return self.d_rows.view(B, Ns + 1, O, C)[:, :Ns].to(self.x.dtype)
 
 
 class _SpatialBasis:
-    """The basis MLP gelu(W2 gelu(W1 p + b1) + b2) on one block of rows, in workspace buffers."""
+    """The basis MLP gelu(W2 gelu(W1 p + b1) + b2) on blocks of rows, in workspace buffers.
 
-    @staticmethod
+    The first bias rides in its GEMM: p gets a ones column (and a zero column: an even inner size
+    for the bfloat16 kernels), W1 the column b1. ``backward`` accumulates the weight gradients of
+    the block last run by ``forward``; ``grads()`` returns d_w1, d_b1, d_w2, d_b2.
+    """
+
+    def __init__(self, ws: _Workspace, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, dtype: torch.dtype):
+        self.ws, self.P = ws, w1.shape[1]
+        zero = torch.zeros_like(b1)[:, None]
+        self.w1 = torch.cat([w1, b1[:, None], zero], dim=1).to(dtype)  # [H, P + 2]
+        self.w2, self.b2 = w2.to(dtype), b2.to(dtype)
+        self.d_w1 = torch.zeros(self.w1.shape, dtype=w1.dtype, device=w1.device)
+        self.d_w2, self.d_b2 = torch.zeros_like(w2), torch.zeros_like(b2)
+
     @record_function("basis_mlp")
-    def forward(ws: _Workspace, p: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor) -> Tensor:
-        rows = p.shape[0]
-        h1 = torch.addmm(b1, p, w1.T, out=ws.take("h1", rows, w1.shape[0]))
-        a1 = _gelu(h1, ws.take("a1", rows, w1.shape[0]))
-        h2 = torch.addmm(b2, a1, w2.T, out=ws.take("h2", rows, w2.shape[0]))
-        return _gelu(h2, ws.take("basis", rows, w2.shape[0]))
+    def forward(self, poly: Tensor) -> Tensor:
+        """poly [rows, P] -> basis [rows, D] (a workspace buffer)."""
+        ws, rows, (H, D) = self.ws, poly.shape[0], (self.w1.shape[0], self.w2.shape[0])
+        p = self.p = ws.take("p", rows, self.P + 2)
+        p[:, : self.P].copy_(poly)
+        p[:, self.P] = 1.0
+        p[:, self.P + 1] = 0.0
+        h1 = torch.mm(p, self.w1.T, out=ws.take("h1", rows, H))
+        a1 = _gelu(h1, ws.take("a1", rows, H))
+        h2 = torch.addmm(self.b2, a1, self.w2.T, out=ws.take("h2", rows, D))
+        return _gelu(h2, ws.take("basis", rows, D))
 
-    @staticmethod
     @record_function("basis_mlp")
-    def backward(ws: _Workspace, p: Tensor, d_basis: Tensor, w2: Tensor, grads: tuple) -> None:
-        """Accumulate the weight gradients of the block last run by ``forward`` (its buffers)."""
-        d_w1, d_b1, d_w2, d_b2 = grads
-        rows = p.shape[0]
-        h1, a1, h2 = ws.take("h1", rows, w2.shape[1]), ws.take("a1", rows, w2.shape[1]), \
-            ws.take("h2", rows, w2.shape[0])
-        d_h2 = _gelu_backward(d_basis, h2, ws.take("basis", rows, w2.shape[0]))
-        d_w2.addmm_(d_h2.T, a1)
-        d_b2 += d_h2.sum(0)
-        d_h1 = _gelu_backward(torch.mm(d_h2, w2, out=ws.take("d_a1", rows, w2.shape[1])), h1, a1)
-        d_w1.addmm_(d_h1.T, p)
-        d_b1 += d_h1.sum(0)
+    def backward(self, d_basis: Tensor) -> None:
+        ws, rows, (H, D) = self.ws, d_basis.shape[0], (self.w1.shape[0], self.w2.shape[0])
+        h1, a1, h2 = ws.take("h1", rows, H), ws.take("a1", rows, H), ws.take("h2", rows, D)
+        d_h2 = _gelu_backward(d_basis, h2, ws.take("basis", rows, D))
+        _acc_mm(self.d_w2, d_h2.T, a1)
+        _acc_colsum(self.d_b2, d_h2)
+        d_h1 = _gelu_backward(torch.mm(d_h2, self.w2, out=ws.take("d_a1", rows, H)), h1, a1)
+        _acc_mm(self.d_w1, d_h1.T, self.p)
+
+    def grads(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        return self.d_w1[:, : self.P].contiguous(), self.d_w1[:, self.P].contiguous(), self.d_w2, self.d_b2
 
 
-def _channels_first(x: Tensor) -> Tensor:
-    """[B, N, O, C] -> contiguous [C, B N, O], in two copies (about twice as fast as one here)."""
+def _channels_first(x: Tensor, dtype: torch.dtype) -> Tensor:
+    """[B, N, O, C] -> contiguous [C, B N, O] in ``dtype``, in two copies (twice as fast as one here)."""
     B, N, O, C = x.shape
-    return x.transpose(2, 3).contiguous().permute(2, 0, 1, 3).reshape(C, B * N, O).contiguous()
+    return _contiguous(x.transpose(2, 3), dtype).permute(2, 0, 1, 3).reshape(C, B * N, O).contiguous()
 
 
 class FibreMix(Function):
-    """out[b, n, p, c] = 1/O sum_o kernel[p, o, c] x[b, n, o, c]: x [B, N, O, C], kernel [O, O, C].
+    """out[b, n, p, c] = 1/O sum_o kernel[p, o, c] x[b, n, o, c] + bias[c]: x [B, N, O, C], kernel [O, O, C].
 
     Batched matmuls over channels with every operand contiguous (torch's CPU bmm copies each
-    batch matrix of a transposed operand, which costs more than the product here).
+    batch matrix of a transposed operand, which costs more than the product here), in ``compute``.
     """
 
     @staticmethod
-    def forward(ctx, x: Tensor, kernel: Tensor) -> Tensor:
+    def forward(ctx, x: Tensor, kernel: Tensor, bias: Tensor, compute: torch.dtype | None = None) -> Tensor:
         B, N, O, C = x.shape
-        xc = _channels_first(x)  # [C, BN, o]
-        kt = kernel.permute(2, 1, 0) / O  # [C, o, p]
+        cdt = compute or x.dtype
+        xc = _channels_first(x, cdt)  # [C, BN, o]
+        kt = (kernel.permute(2, 1, 0) / O).to(cdt)  # [C, o, p]
         ctx.save_for_backward(xc.transpose(1, 2).contiguous(), kt.transpose(1, 2).contiguous())
-        ctx.shape = x.shape
-        return torch.bmm(xc, kt.contiguous()).view(C, B, N, O).permute(1, 2, 3, 0).contiguous()
+        ctx.shape, ctx.dtypes = x.shape, (x.dtype, kernel.dtype)
+        out = torch.bmm(xc, kt.contiguous()).view(C, B, N, O).permute(1, 2, 3, 0)
+        return torch.add(out, bias.to(cdt), out=x.new_empty(x.shape, dtype=cdt))  # one pass: layout + bias
 
     @staticmethod
     def backward(ctx, grad: Tensor):
         xc_t, kt_t = ctx.saved_tensors  # [C, o, BN], [C, p, o]
         B, N, O, C = ctx.shape
-        gc = _channels_first(grad)  # [C, BN, p]
-        d_x = torch.bmm(gc, kt_t).view(C, B, N, O).permute(1, 2, 3, 0).contiguous()
+        x_dtype, k_dtype = ctx.dtypes
+        gc = _channels_first(grad, xc_t.dtype)  # [C, BN, p]
+        d_x = torch.bmm(gc, kt_t).view(C, B, N, O).permute(1, 2, 3, 0)
         d_kernel = torch.bmm(xc_t, gc).permute(2, 1, 0) / O  # [p, o, C]
-        return d_x, d_kernel
+        d_bias = grad.sum((0, 1, 2), dtype=k_dtype)
+        return _contiguous(d_x, x_dtype), d_kernel.to(k_dtype), d_bias, None
 
 
 class GeluMLP(Function):
     """y = W2 gelu(W1 x + b1) + b2, then gelu(y) if ``out_gelu``; saves x and pre-activations only.
 
-    Rows are processed in blocks, so the hidden activations exist only one block at a time.
+    Rows are processed in blocks, so the hidden activations exist only one block at a time; the
+    pre-activations are kept in ``compute`` (None = x's dtype).
     """
 
     @staticmethod
-    def forward(ctx, x: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, out_gelu: bool) -> Tensor:
+    def forward(ctx, x: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, out_gelu: bool,
+                compute: torch.dtype | None = None) -> Tensor:
+        cdt = compute or x.dtype
         rows = x.reshape(-1, x.shape[-1])
-        h1 = rows.new_empty(rows.shape[0], w1.shape[0])
-        y = rows.new_empty(rows.shape[0], w2.shape[0])
+        w1_c, b1_c, w2_c, b2_c = _cast(cdt, w1, b1, w2, b2)
+        h1 = rows.new_empty(rows.shape[0], w1.shape[0], dtype=cdt)
+        y = rows.new_empty(rows.shape[0], w2.shape[0], dtype=cdt)
         blocks = _row_blocks(rows.shape[0], w1.shape[0])
-        ws = _Workspace(x, blocks[0].stop - blocks[0].start)
+        ws = _Workspace(blocks[0].stop - blocks[0].start, cdt, x.device)
         for s in blocks:
-            torch.addmm(b1, rows[s], w1.T, out=h1[s])
-            torch.addmm(b2, _gelu(h1[s], ws.take("a1", s.stop - s.start, w1.shape[0])), w2.T, out=y[s])
-        ctx.out_gelu = out_gelu
+            torch.addmm(b1_c, rows[s].to(cdt), w1_c.T, out=h1[s])
+            torch.addmm(b2_c, _gelu(h1[s], ws.take("a1", s.stop - s.start, w1.shape[0])), w2_c.T, out=y[s])
+        ctx.out_gelu, ctx.compute = out_gelu, cdt
         ctx.save_for_backward(rows, w1, w2, h1, y if out_gelu else None)
         ctx.shape = x.shape
         out = F.gelu(y) if out_gelu else y
@@ -240,26 +329,29 @@ class GeluMLP(Function):
     @staticmethod
     def backward(ctx, grad: Tensor):
         rows, w1, w2, h1, y = ctx.saved_tensors
+        cdt = ctx.compute
         H, D = w1.shape[0], w2.shape[0]
+        w1_c, w2_c = _cast(cdt, w1, w2)
         grad = grad.reshape(-1, grad.shape[-1])
         d_w1, d_w2 = torch.zeros_like(w1), torch.zeros_like(w2)
-        d_b1, d_b2 = h1.new_zeros(H), h1.new_zeros(D)
-        d_x = torch.empty_like(rows) if ctx.needs_input_grad[0] else None
+        d_b1, d_b2 = w1.new_zeros(H), w1.new_zeros(D)
+        d_x = rows.new_empty(rows.shape, dtype=cdt) if ctx.needs_input_grad[0] else None
         blocks = _row_blocks(rows.shape[0], H)
-        ws = _Workspace(rows, blocks[0].stop - blocks[0].start)
+        ws = _Workspace(blocks[0].stop - blocks[0].start, cdt, rows.device)
         for s in blocks:
             n = s.stop - s.start
-            g2 = _gelu_backward(grad[s], y[s], ws.take("g2", n, D)) if ctx.out_gelu else grad[s]
-            d_b2 += g2.sum(0)
+            g = grad[s].to(cdt)
+            g2 = _gelu_backward(g, y[s], ws.take("g2", n, D)) if ctx.out_gelu else g
+            _acc_colsum(d_b2, g2)
             a1 = _gelu(h1[s], ws.take("a1", n, H))
-            d_w2.addmm_(g2.T, a1)
-            d_h1 = _gelu_backward(torch.mm(g2, w2, out=ws.take("d_a1", n, H)), h1[s], a1)
-            d_w1.addmm_(d_h1.T, rows[s])
-            d_b1 += d_h1.sum(0)
+            _acc_mm(d_w2, g2.T, a1)
+            d_h1 = _gelu_backward(torch.mm(g2, w2_c, out=ws.take("d_a1", n, H)), h1[s], a1)
+            _acc_mm(d_w1, d_h1.T, rows[s].to(cdt))
+            _acc_colsum(d_b1, d_h1)
             if d_x is not None:
-                torch.mm(d_h1, w1, out=d_x[s])
-        d_x = None if d_x is None else d_x.view(ctx.shape)
-        return d_x, d_w1, d_b1, d_w2, d_b2, None
+                torch.mm(d_h1, w1_c, out=d_x[s])
+        d_x = None if d_x is None else d_x.to(rows.dtype).view(ctx.shape)
+        return d_x, d_w1, d_b1, d_w2, d_b2, None, None
 
 
 def _row_blocks(num_rows: int, width: int) -> list[slice]:
@@ -269,21 +361,22 @@ def _row_blocks(num_rows: int, width: int) -> list[slice]:
 
 
 def spatial_conv(poly: Tensor, embed: torch.nn.Sequential, kernel: torch.nn.Linear, x: Tensor,
-                 idx: Tensor | None, valid: Tensor) -> Tensor:
+                 idx: Tensor | None, valid: Tensor, compute: torch.dtype | None = None) -> Tensor:
     """See SpatialConv: ``embed`` = (Linear, GELU, Linear, GELU), ``kernel`` the bias-free Linear.
 
     ``valid`` is used only for complete neighbourhoods (idx None).
     """
     first, second = embed[0], embed[2]
     return SpatialConv.apply(poly, first.weight, first.bias, second.weight, second.bias, kernel.weight, x,
-                             idx, valid if idx is None else None)
+                             idx, valid if idx is None else None, compute)
 
 
-def fibre_mix(x: Tensor, kernel: Tensor) -> Tensor:
+def fibre_mix(x: Tensor, kernel: Tensor, bias: Tensor, compute: torch.dtype | None = None) -> Tensor:
     """See FibreMix."""
-    return FibreMix.apply(x, kernel)
+    return FibreMix.apply(x, kernel, bias, compute)
 
 
-def gelu_mlp(x: Tensor, first: torch.nn.Linear, second: torch.nn.Linear, out_gelu: bool) -> Tensor:
+def gelu_mlp(x: Tensor, first: torch.nn.Linear, second: torch.nn.Linear, out_gelu: bool,
+             compute: torch.dtype | None = None) -> Tensor:
     """See GeluMLP: ``first`` and ``second`` are the two nn.Linear layers."""
-    return GeluMLP.apply(x, first.weight, first.bias, second.weight, second.bias, out_gelu)
+    return GeluMLP.apply(x, first.weight, first.bias, second.weight, second.bias, out_gelu, compute)

@@ -23,6 +23,8 @@ from torch import Tensor, nn
 from hepi.nn.kernels import fibre_mix, gather_rows, gelu_mlp, spatial_conv
 
 GRIDS = ("circle", "sphere", "hemisphere")
+# precision option -> compute dtype of the convolutions and MLPs (None: the parameters' own dtype)
+PRECISIONS: dict[str, torch.dtype | None] = {"float32": None, "bfloat16": torch.bfloat16}
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
 
@@ -46,6 +48,17 @@ def orientation_grid(kind: str, n: int) -> Tensor:
         phi = GOLDEN_ANGLE * i
         grid = torch.stack([r * phi.cos(), r * phi.sin(), z], dim=-1)
     return grid.float()
+
+
+def compute_dtype(precision: str) -> torch.dtype | None:
+    """The compute dtype of a ``precision`` option: "float32" (None, the parameters' dtype) or "bfloat16".
+
+    bfloat16 is mixed precision: GEMMs and activations in bfloat16, outputs, sums over blocks,
+    weights and their gradients in float32 (see hepi/nn/kernels.py).
+    """
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision: unknown value {precision!r}; allowed: {', '.join(PRECISIONS)}")
+    return PRECISIONS[precision]
 
 
 def pair_invariants(rel: Tensor, grid: Tensor, dim: int) -> Tensor:
@@ -177,10 +190,12 @@ class FibreBundleConv(nn.Module):
     out[v, o] = 1/O sum_o' Kf(o . o') * sum_u Ks(a(u, v, o')) * x[u, o'] + bias, channel-wise.
     With ``heads`` > 0 the sum over senders is an attention-weighted sum (GAT-style: per receiver,
     orientation and head, softmax over valid senders of LeakyReLU(q(x_v) + s(x_u) + e(basis))).
+    ``compute``: the dtype of the work (None = the inputs'; see compute_dtype).
     """
 
-    def __init__(self, channels: int, basis_dim: int, heads: int = 0):
+    def __init__(self, channels: int, basis_dim: int, heads: int = 0, compute: torch.dtype | None = None):
         super().__init__()
+        self.compute = compute
         self.kernel = nn.Linear(basis_dim, channels, bias=False)
         self.fibre_kernel = nn.Linear(basis_dim, channels, bias=False)
         self.bias = nn.Parameter(torch.zeros(channels))
@@ -194,20 +209,28 @@ class FibreBundleConv(nn.Module):
 
     def forward(self, x_src: Tensor, nbr: Neighbours, basis: EdgeBasis, fibre_basis: Tensor,
                 x_dst: Tensor | None = None) -> Tensor:
-        """x_src [B, Ns, O, C], fibre_basis [O, O, D] -> [B, Nd, O, C].
+        """x_src [B, Ns, O, C], fibre_basis [O, O, D] -> [B, Nd, O, C] in the compute dtype.
 
         x_dst [B, Nd, O, C] is needed only for attention.
         """
         if self.heads:
+            msg = self._attention_message(x_src, nbr, basis, x_dst)
+        else:
+            msg = spatial_conv(basis.poly, basis.embed.mlp, self.kernel, x_src, nbr.idx, nbr.valid,
+                               self.compute)
+        return fibre_mix(msg, self.fibre_kernel(fibre_basis), self.bias, self.compute)
+
+    def _attention_message(self, x_src: Tensor, nbr: Neighbours, basis: EdgeBasis, x_dst: Tensor) -> Tensor:
+        """Attention-weighted message [B, Nd, O, C], plain autograd (autocast in ``compute``)."""
+        device = x_src.device.type
+        with torch.autocast(device, dtype=self.compute or x_src.dtype, enabled=self.compute is not None):
             dense = basis.dense()
             kernel = self.kernel(dense)  # [B, Nd, K, O, C]
             if nbr.idx is None:  # index neighbourhoods gather zeros on invalid slots
                 kernel = kernel * nbr.valid[..., None, None]
             xs = nbr.gather(x_src)
             msg = (kernel * self._attention(xs, nbr, dense, x_dst) * xs).sum(dim=2)
-        else:
-            msg = spatial_conv(basis.poly, basis.embed.mlp, self.kernel, x_src, nbr.idx, nbr.valid)
-        return fibre_mix(msg, self.fibre_kernel(fibre_basis)) + self.bias
+        return msg.to(self.compute or x_src.dtype)
 
     def _attention(self, xs: Tensor, nbr: Neighbours, basis: Tensor, x_dst: Tensor) -> Tensor:
         """Attention weights expanded to channels: [B, Nd, K, O, C]."""
@@ -226,9 +249,11 @@ class ConvNeXtBlock(nn.Module):
     Callers add the residual once, as the HEPi update equations do.
     """
 
-    def __init__(self, channels: int, basis_dim: int, widening: int, heads: int = 0):
+    def __init__(self, channels: int, basis_dim: int, widening: int, heads: int = 0,
+                 compute: torch.dtype | None = None):
         super().__init__()
-        self.conv = FibreBundleConv(channels, basis_dim, heads)
+        self.compute = compute
+        self.conv = FibreBundleConv(channels, basis_dim, heads, compute)
         self.norm = nn.LayerNorm(channels)
         self.mlp = nn.Sequential(
             nn.Linear(channels, widening * channels), nn.GELU(), nn.Linear(widening * channels, channels)
@@ -237,7 +262,7 @@ class ConvNeXtBlock(nn.Module):
     def forward(self, x_src: Tensor, nbr: Neighbours, basis: EdgeBasis, fibre_basis: Tensor,
                 x_dst: Tensor | None = None) -> Tensor:
         h = self.norm(self.conv(x_src, nbr, basis, fibre_basis, x_dst))
-        return gelu_mlp(h, self.mlp[0], self.mlp[2], out_gelu=False)
+        return gelu_mlp(h, self.mlp[0], self.mlp[2], out_gelu=False, compute=self.compute)
 
 
 def lift(scalar: Tensor, vec: Tensor, grid: Tensor) -> Tensor:
