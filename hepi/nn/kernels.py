@@ -74,13 +74,6 @@ def _cast(dtype: torch.dtype, *tensors: Tensor) -> tuple[Tensor, ...]:
     return tuple(t.to(dtype) for t in tensors)
 
 
-def _contiguous(x: Tensor, dtype: torch.dtype) -> Tensor:
-    """x as a contiguous tensor of ``dtype``, in one copy (``.to`` keeps a strided layout)."""
-    if x.dtype == dtype:
-        return x.contiguous()
-    return torch.empty(x.shape, dtype=dtype, device=x.device).copy_(x)
-
-
 def _acc_mm(acc: Tensor, a: Tensor, b: Tensor) -> None:
     """acc += a @ b; ``a`` and ``b`` may be in a lower precision than the accumulator."""
     if a.dtype == acc.dtype:
@@ -245,59 +238,74 @@ class _SpatialBasis:
         p[:, : self.P].copy_(poly)
         p[:, self.P] = 1.0
         p[:, self.P + 1] = 0.0
-        h1 = torch.mm(p, self.w1.T, out=ws.take("h1", rows, H))
-        a1 = _gelu(h1, ws.take("a1", rows, H))
-        h2 = torch.addmm(self.b2, a1, self.w2.T, out=ws.take("h2", rows, D))
-        return _gelu(h2, ws.take("basis", rows, D))
+        self.h1 = torch.mm(p, self.w1.T, out=ws.take("h1", rows, H))
+        self.a1 = _gelu(self.h1, ws.take("a1", rows, H))
+        self.h2 = torch.addmm(self.b2, self.a1, self.w2.T, out=ws.take("h2", rows, D))
+        return _gelu(self.h2, ws.take("basis", rows, D))
 
     @record_function("basis_mlp")
     def backward(self, d_basis: Tensor) -> None:
-        ws, rows, (H, D) = self.ws, d_basis.shape[0], (self.w1.shape[0], self.w2.shape[0])
-        h1, a1, h2 = ws.take("h1", rows, H), ws.take("a1", rows, H), ws.take("h2", rows, D)
-        d_h2 = _gelu_backward(d_basis, h2, ws.take("basis", rows, D))
-        _acc_mm(self.d_w2, d_h2.T, a1)
+        ws, rows, H = self.ws, d_basis.shape[0], self.w1.shape[0]
+        d_h2 = _gelu_backward(d_basis, self.h2, self.h2)  # in place: h2 is not needed after this
+        _acc_mm(self.d_w2, d_h2.T, self.a1)
         _acc_colsum(self.d_b2, d_h2)
-        d_h1 = _gelu_backward(torch.mm(d_h2, self.w2, out=ws.take("d_a1", rows, H)), h1, a1)
+        d_a1 = torch.mm(d_h2, self.w2, out=ws.take("d_a1", rows, H))
+        d_h1 = _gelu_backward(d_a1, self.h1, d_a1)
         _acc_mm(self.d_w1, d_h1.T, self.p)
 
     def grads(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         return self.d_w1[:, : self.P].contiguous(), self.d_w1[:, self.P].contiguous(), self.d_w2, self.d_b2
 
 
-def _channels_first(x: Tensor, dtype: torch.dtype) -> Tensor:
-    """[B, N, O, C] -> contiguous [C, B N, O] in ``dtype``, in two copies (twice as fast as one here)."""
-    B, N, O, C = x.shape
-    return _contiguous(x.transpose(2, 3), dtype).permute(2, 0, 1, 3).reshape(C, B * N, O).contiguous()
-
-
 class FibreMix(Function):
     """out[b, n, p, c] = 1/O sum_o kernel[p, o, c] x[b, n, o, c] + bias[c]: x [B, N, O, C], kernel [O, O, C].
 
-    Batched matmuls over channels with every operand contiguous (torch's CPU bmm copies each
-    batch matrix of a transposed operand, which costs more than the product here), in ``compute``.
+    Per block of nodes: a channels-first copy of the block (in cache), one batched matmul over
+    channels with every operand contiguous (torch's CPU bmm copies each batch matrix of a transposed
+    operand), and the bias added while writing the block back, all in ``compute``.
     """
 
     @staticmethod
     def forward(ctx, x: Tensor, kernel: Tensor, bias: Tensor, compute: torch.dtype | None = None) -> Tensor:
         B, N, O, C = x.shape
         cdt = compute or x.dtype
-        xc = _channels_first(x, cdt)  # [C, BN, o]
-        kt = (kernel.permute(2, 1, 0) / O).to(cdt)  # [C, o, p]
-        ctx.save_for_backward(xc.transpose(1, 2).contiguous(), kt.transpose(1, 2).contiguous())
+        rows = x.reshape(B * N, O, C)
+        kt = (kernel.permute(2, 1, 0) / O).to(cdt).contiguous()  # [C, o, p]
+        bias_c = bias.to(cdt)
+        out = x.new_empty(B * N, O, C, dtype=cdt)
+        blocks = _row_blocks(B * N, O * C)
+        xc = x.new_empty(C, blocks[0].stop - blocks[0].start, O, dtype=cdt)
+        y = torch.empty_like(xc)
+        for s in blocks:
+            m = s.stop - s.start
+            xb = xc[:, :m].copy_(rows[s].permute(2, 0, 1))  # [C, m, o]
+            yb = torch.bmm(xb, kt, out=y[:, :m])  # [C, m, p]
+            torch.add(yb.permute(1, 2, 0), bias_c, out=out[s])
+        ctx.save_for_backward(rows, kt)
         ctx.shape, ctx.dtypes = x.shape, (x.dtype, kernel.dtype)
-        out = torch.bmm(xc, kt.contiguous()).view(C, B, N, O).permute(1, 2, 3, 0)
-        return torch.add(out, bias.to(cdt), out=x.new_empty(x.shape, dtype=cdt))  # one pass: layout + bias
+        return out.view(B, N, O, C)
 
     @staticmethod
     def backward(ctx, grad: Tensor):
-        xc_t, kt_t = ctx.saved_tensors  # [C, o, BN], [C, p, o]
+        rows, kt = ctx.saved_tensors  # [BN, o, C], [C, o, p]
         B, N, O, C = ctx.shape
         x_dtype, k_dtype = ctx.dtypes
-        gc = _channels_first(grad, xc_t.dtype)  # [C, BN, p]
-        d_x = torch.bmm(gc, kt_t).view(C, B, N, O).permute(1, 2, 3, 0)
-        d_kernel = torch.bmm(xc_t, gc).permute(2, 1, 0) / O  # [p, o, C]
+        g_rows = grad.reshape(B * N, O, C)
+        kt_t = kt.transpose(1, 2).contiguous()  # [C, p, o]
+        d_x = rows.new_empty(B * N, O, C, dtype=x_dtype)
+        d_kt = torch.zeros(kt.shape, dtype=k_dtype, device=kt.device)
+        blocks = _row_blocks(B * N, O * C)
+        size = blocks[0].stop - blocks[0].start
+        gc, xt, dxc = (kt.new_empty(*shape) for shape in ((C, size, O), (C, O, size), (C, size, O)))
+        for s in blocks:
+            m = s.stop - s.start
+            gb = gc[:, :m].copy_(g_rows[s].permute(2, 0, 1))  # [C, m, p]
+            d_x[s].copy_(torch.bmm(gb, kt_t, out=dxc[:, :m]).permute(1, 2, 0))
+            xb = xt[:, :, :m].copy_(rows[s].permute(2, 1, 0))  # [C, o, m]
+            d_kt += torch.bmm(xb, gb)  # [C, o, p]
+        d_kernel = d_kt.permute(2, 1, 0) / O  # [p, o, C]
         d_bias = grad.sum((0, 1, 2), dtype=k_dtype)
-        return _contiguous(d_x, x_dtype), d_kernel.to(k_dtype), d_bias, None
+        return d_x.view(B, N, O, C), d_kernel, d_bias, None
 
 
 class GeluMLP(Function):
