@@ -3,12 +3,17 @@
     python benchmarks/networks.py             # sweep -> benchmarks/results/networks.json
     python benchmarks/networks.py --target    # only HEPi at the paper's config, 1000 graphs (the target)
     python benchmarks/networks.py --components --batch 250 --threads 1   # HEPi time per component + FLOPs
+    python benchmarks/networks.py --target --precision bfloat16 --shards 2   # mixed precision, 2 shards
 
 Time: median of ``--repeats`` runs after a warm-up, wall clock and process CPU time, with
 ``--threads`` intra-op threads; the sweep runs ``--batch`` graphs and also reports seconds per 1000
 graphs (time * 1000 / batch). Peak memory: the highest total size of live tensors during one run,
 from the PyTorch profiler's memory timeline (tensors created minus destroyed, inputs and weights
-included), at the batch that ran.
+included), at the batch that ran (with ``--shards``: measured unsharded, the same tensors live at
+once). glibc keeps freed memory (hepi.nn.kernels.keep_freed_memory).
+
+``--shards N``: forward+backward of N batch shards on N worker threads with one torch thread each
+(hepi.nn.parallel.ShardedBackward); the forward-only row then uses the calling thread's ``--threads``.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ import torch
 from torch.profiler import ProfilerActivity, profile
 
 from hepi.nn import make_policy
+from hepi.nn.kernels import keep_freed_memory
+from hepi.nn.parallel import ShardedBackward
 from hepi.nn.synthetic import high_res, random_graph
 from hepi.tasks.registry import spec as task_spec
 
@@ -33,13 +40,22 @@ MODELS = EQUIVARIANT + ("transformer", "gnn", "heterognn")
 OUT = Path(__file__).parent / "results" / "networks.json"
 
 
-def _step(policy, graph, backward: bool) -> None:
+def _loss(policy, graph):
     mean, std = policy.mean_std(graph)
-    if backward:
-        (mean.square().sum() + std.sum()).backward()
+    return mean.square().sum() + std.sum(), {}
 
 
-def time_model(policy, graph, backward: bool, repeats: int) -> tuple[float, float]:
+def _step(policy, graph, backward: bool, shards: ShardedBackward | None = None) -> None:
+    if not backward:
+        _loss(policy, graph)
+    elif shards is None:
+        _loss(policy, graph)[0].backward()
+    else:
+        shards(lambda s: _loss(policy, graph.index(s)), graph.batch_size)
+
+
+def time_model(policy, graph, backward: bool, repeats: int, shards: ShardedBackward | None = None
+               ) -> tuple[float, float]:
     """Median wall time and median process CPU time (s) of one forward (+ backward) pass.
 
     One warm-up pass first. CPU time counts every thread of this process, so on a shared machine
@@ -50,7 +66,7 @@ def time_model(policy, graph, backward: bool, repeats: int) -> tuple[float, floa
         policy.zero_grad(set_to_none=True)
         t0, c0 = time.perf_counter(), time.process_time()
         if backward:
-            _step(policy, graph, True)
+            _step(policy, graph, True, shards)
         else:
             with torch.no_grad():
                 _step(policy, graph, False)
@@ -132,19 +148,24 @@ def components(batch: int, repeats: int) -> dict:
 
 
 def measure(name: str, spec, batch: int, ori_dim: int | None, repeats: int, memory: bool,
-            num_obj: int | None = None) -> dict:
+            num_obj: int | None = None, precision: str = "float32", shards: int = 1) -> dict:
     """Forward and forward+backward seconds (and peak bytes) for ``batch`` graphs."""
     torch.manual_seed(0)
     options = {} if ori_dim is None else {"ori_dim": ori_dim}
+    if precision != "float32":
+        options["precision"] = precision
     policy = make_policy(name, spec, **options)
     graph = random_graph(spec, batch, min_real=num_obj or spec.num_obj)  # every node real
     row = {"model": name, "task": spec.name, "num_obj": graph.obj.num_nodes, "num_act": spec.num_act,
-           "ori_dim": ori_dim, "batch": batch}
+           "ori_dim": ori_dim, "batch": batch, "precision": precision, "shards": shards}
+    pool = ShardedBackward(shards) if shards > 1 else None
     for backward, key in ((False, "forward"), (True, "forward_backward")):
-        row[f"{key}_s"], row[f"{key}_cpu_s"] = time_model(policy, graph, backward, repeats)
+        row[f"{key}_s"], row[f"{key}_cpu_s"] = time_model(policy, graph, backward, repeats,
+                                                          pool if backward else None)
         row[f"{key}_s_per_1000"] = row[f"{key}_s"] * 1000 / batch
         row[f"{key}_cpu_s_per_1000"] = row[f"{key}_cpu_s"] * 1000 / batch
         if memory:
+            # the profiler sees only this thread's tensors: shards run here one after the other
             row[f"{key}_peak_mib"] = peak_memory(policy, graph, backward) / 2**20
     return row
 
@@ -160,6 +181,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="HEPi at the paper's config: CPU time per component and FLOP budget")
     parser.add_argument("--models", nargs="*", default=list(MODELS))
     parser.add_argument("--batch", type=int, default=100, help="graphs per sweep measurement")
+    parser.add_argument("--precision", default="float32", choices=("float32", "bfloat16"),
+                        help="the equivariant models' compute precision (--target only)")
+    parser.add_argument("--shards", type=int, default=1,
+                        help="forward+backward in this many batch shards on worker threads (--target only)")
     parser.add_argument("--out", type=Path, default=OUT)
     parser.add_argument("--table", type=Path, help="print the Markdown tables of a results JSON and exit")
     args = parser.parse_args(argv)
@@ -167,6 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         print(markdown_tables(json.loads(args.table.read_text())["rows"]))
         return 0
     torch.set_num_threads(args.threads)
+    kept = keep_freed_memory()  # as hepi train does (configs/config.yaml keep_freed_memory)
     rows = []
 
     def run(*a, **kw):
@@ -183,7 +209,8 @@ def main(argv: list[str] | None = None) -> int:
         out.write_text(json.dumps(result, indent=1))
         return 0
     if args.target:
-        run("hepi", task_spec("rigid-sliding"), 1000, 16, args.repeats, memory=True)
+        run("hepi", task_spec("rigid-sliding"), 1000, 16, args.repeats, memory=True,
+            precision=args.precision, shards=args.shards)
     else:
         for name in args.models:
             for task in ("rigid-sliding", "rigid-insertion-two-agents", "rope-shaping", "cloth-hanging"):
@@ -194,10 +221,13 @@ def main(argv: list[str] | None = None) -> int:
             for name in ("hepi", "empn", "transformer"):
                 run(name, spec, max(1, 2500 // n), 16 if name in EQUIVARIANT else None, args.repeats,
                     memory=False)
-    out = args.out.with_name("networks_target.json") if args.target else args.out
+    suffix = "".join(f"_{tag}" for tag, on in ((args.precision, args.precision != "float32"),
+                                                  (f"{args.shards}shards", args.shards > 1)) if on)
+    out = args.out.with_name(f"networks_target{suffix}.json") if args.target else args.out
     out.parent.mkdir(parents=True, exist_ok=True)
     meta = {"machine": _cpu_name(), "threads": args.threads, "torch": torch.__version__,
-            "load_average": os.getloadavg(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+            "keep_freed_memory": kept, "repeats": args.repeats, "load_average": os.getloadavg(),
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
     out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     return 0
 

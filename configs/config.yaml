@@ -14,6 +14,8 @@ defaults:
 seed: 0
 device: cpu
 threads: null            # torch CPU threads (null: torch's default)
+shards: 1                # minibatch updates in this many shards on worker threads (CPU; 2 on 2 cores)
+keep_freed_memory: true  # glibc keeps freed memory for reuse: no page faults on large tensors
 num_envs: 1000
 rollout_steps: 100       # env steps per iteration and env (a multiple of the horizon)
 total_frames: 20000000

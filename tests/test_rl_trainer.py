@@ -120,3 +120,15 @@ def test_best_checkpoint_prefers_success_then_return():
     assert not Trainer._is_best(best, {"eval/success_rate": 0.4, "eval/return_mean": -0.1})
     assert Trainer._is_best(best, {"eval/success_rate": 0.5, "eval/return_mean": -0.9})
     assert not Trainer._is_best(best, {"eval/success_rate": 0.5, "eval/return_mean": -1.0})
+
+
+def test_sharded_updates_match_unsharded_ones(full_run, tmp_path):
+    """shards=2 (two worker threads) trains the same network as shards=1, to float32 round-off."""
+    full, _ = full_run
+    sharded = Trainer(_cfg("shards=2"), run_dir=tmp_path, progress=False)
+    sharded.train()
+    assert sharded.iteration == full.iteration
+    for a, b in zip(full.policy.state_dict().values(), sharded.policy.state_dict().values(), strict=True):
+        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
+    for a, b in zip(full.critic.state_dict().values(), sharded.critic.state_dict().values(), strict=True):
+        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)

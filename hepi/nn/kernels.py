@@ -15,6 +15,8 @@ them to a float32 residual stream).
 
 from __future__ import annotations
 
+import ctypes
+
 import torch
 from torch import Tensor
 from torch.autograd import Function
@@ -28,6 +30,22 @@ BLOCK_ROWS = 1 << 17
 SERIAL_BLOCK_ROWS = 1 << 13
 # Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
 # temporaries cost more in page faults than the arithmetic on them (glibc returns them to the OS).
+_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc mallopt parameters
+
+
+def keep_freed_memory() -> bool:
+    """Make glibc malloc keep freed memory for reuse instead of returning it to the OS (process-wide).
+
+    Large tensors are then carved from pages the process already touched, with no page faults
+    (about 5% of HEPi's forward+backward here, docs/RESULTS.md); the resident size stays at its
+    peak. Returns False where the C library is not glibc. Opt-in: ``hepi train`` and the network
+    benchmark call it.
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        return bool(libc.mallopt(_M_MMAP_MAX, 0)) and bool(libc.mallopt(_M_TRIM_THRESHOLD, 1 << 30))
+    except (OSError, AttributeError):
+        return False
 
 
 def gather_rows(x: Tensor, idx: Tensor) -> Tensor:
@@ -309,10 +327,10 @@ class FibreMix(Function):
 
 
 class GeluMLP(Function):
-    """y = W2 gelu(W1 x + b1) + b2, then gelu(y) if ``out_gelu``; saves x and pre-activations only.
+    """y = W2 gelu(W1 x + b1) + b2, then gelu(y) if ``out_gelu``; saves its inputs (and y) only.
 
-    Rows are processed in blocks, so the hidden activations exist only one block at a time; the
-    pre-activations are kept in ``compute`` (None = x's dtype).
+    Rows are processed in blocks: the hidden pre-activations and activations exist one block at a
+    time and are recomputed in backward (a GEMM from x is cheaper than a saved [rows, H] tensor).
     """
 
     @staticmethod
@@ -321,25 +339,26 @@ class GeluMLP(Function):
         cdt = compute or x.dtype
         rows = x.reshape(-1, x.shape[-1])
         w1_c, b1_c, w2_c, b2_c = _cast(cdt, w1, b1, w2, b2)
-        h1 = rows.new_empty(rows.shape[0], w1.shape[0], dtype=cdt)
+        H = w1.shape[0]
         y = rows.new_empty(rows.shape[0], w2.shape[0], dtype=cdt)
-        blocks = _row_blocks(rows.shape[0], w1.shape[0])
+        blocks = _row_blocks(rows.shape[0], H)
         ws = _Workspace(blocks[0].stop - blocks[0].start, cdt, x.device)
         for s in blocks:
-            torch.addmm(b1_c, rows[s].to(cdt), w1_c.T, out=h1[s])
-            torch.addmm(b2_c, _gelu(h1[s], ws.take("a1", s.stop - s.start, w1.shape[0])), w2_c.T, out=y[s])
+            n = s.stop - s.start
+            h1 = torch.addmm(b1_c, rows[s].to(cdt), w1_c.T, out=ws.take("h1", n, H))
+            torch.addmm(b2_c, _gelu(h1, ws.take("a1", n, H)), w2_c.T, out=y[s])
         ctx.out_gelu, ctx.compute = out_gelu, cdt
-        ctx.save_for_backward(rows, w1, w2, h1, y if out_gelu else None)
+        ctx.save_for_backward(rows, w1, b1, w2, y if out_gelu else None)
         ctx.shape = x.shape
         out = F.gelu(y) if out_gelu else y
         return out.view(*x.shape[:-1], w2.shape[0])
 
     @staticmethod
     def backward(ctx, grad: Tensor):
-        rows, w1, w2, h1, y = ctx.saved_tensors
+        rows, w1, b1, w2, y = ctx.saved_tensors
         cdt = ctx.compute
         H, D = w1.shape[0], w2.shape[0]
-        w1_c, w2_c = _cast(cdt, w1, w2)
+        w1_c, b1_c, w2_c = _cast(cdt, w1, b1, w2)
         grad = grad.reshape(-1, grad.shape[-1])
         d_w1, d_w2 = torch.zeros_like(w1), torch.zeros_like(w2)
         d_b1, d_b2 = w1.new_zeros(H), w1.new_zeros(D)
@@ -351,10 +370,12 @@ class GeluMLP(Function):
             g = grad[s].to(cdt)
             g2 = _gelu_backward(g, y[s], ws.take("g2", n, D)) if ctx.out_gelu else g
             _acc_colsum(d_b2, g2)
-            a1 = _gelu(h1[s], ws.take("a1", n, H))
+            x_s = rows[s].to(cdt)
+            h1 = torch.addmm(b1_c, x_s, w1_c.T, out=ws.take("h1", n, H))
+            a1 = _gelu(h1, ws.take("a1", n, H))
             _acc_mm(d_w2, g2.T, a1)
-            d_h1 = _gelu_backward(torch.mm(g2, w2_c, out=ws.take("d_a1", n, H)), h1[s], a1)
-            _acc_mm(d_w1, d_h1.T, rows[s].to(cdt))
+            d_h1 = _gelu_backward(torch.mm(g2, w2_c, out=ws.take("d_a1", n, H)), h1, h1)
+            _acc_mm(d_w1, d_h1.T, x_s)
             _acc_colsum(d_b1, d_h1)
             if d_x is not None:
                 torch.mm(d_h1, w1_c, out=d_x[s])

@@ -28,6 +28,8 @@ import hepi
 from hepi.eval.evaluate import run_episodes
 from hepi.graph import Graph
 from hepi.nn import make_critic, make_policy
+from hepi.nn.kernels import keep_freed_memory
+from hepi.nn.parallel import ShardedBackward
 from hepi.rl import checkpoint
 from hepi.rl.gaussian import flat, log_prob
 from hepi.rl.logger import Logger
@@ -81,6 +83,9 @@ class Trainer:
         self.show_progress = progress
         if cfg.get("threads"):
             torch.set_num_threads(int(cfg["threads"]))
+        if cfg.get("keep_freed_memory"):
+            keep_freed_memory()
+        self.shards = ShardedBackward(int(cfg.get("shards") or 1))
         torch.manual_seed(cfg["seed"])
         self.device = torch.device(cfg["device"])
         task_opts = dict(cfg["task"].get("options") or {})
@@ -162,23 +167,39 @@ class Trainer:
         count = 0
         for _ in range(cfg["epochs"]):
             for mb in batch.minibatches(cfg["minibatch_size"], self.generator):
-                mean, std = self.policy.mean_std(mb.obs)
                 adv = mb.advantages
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-                pi_loss, stats = self.objective(flat(mean), flat(std**2), flat(mb.actions), mb.log_probs,
-                                                flat(mb.means), flat(mb.variances), adv, progress)
-                v_loss = self._value_loss(self.critic(mb.obs), mb.values, mb.returns)
-                critic_loss = cfg["critic_coef"] * v_loss
+                self.opt_actor.zero_grad(set_to_none=True)
+                self.opt_critic.zero_grad(set_to_none=True)
+                # forward + backward of the actor and critic losses, in shards on worker threads
+                _, stats = self.shards(lambda s, mb=mb, adv=adv: self._losses(mb.index(s), adv[s], progress),
+                                       mb.size)
+                pi_loss, critic_loss = stats.pop("actor_loss"), stats.pop("critic_loss")
                 if not (torch.isfinite(pi_loss) and torch.isfinite(critic_loss)):
                     raise TrainingDiverged(f"non-finite loss at iteration {self.iteration + 1}: "
                                            f"policy {pi_loss.item()}, critic {critic_loss.item()}")
-                stats["value_loss"] = v_loss.detach()
-                stats["actor_grad_norm"] = self._step(self.opt_actor, self.policy, pi_loss)
-                stats["critic_grad_norm"] = self._step(self.opt_critic, self.critic, critic_loss)
+                stats["actor_grad_norm"] = self._step(self.opt_actor, self.policy)
+                stats["critic_grad_norm"] = self._step(self.opt_critic, self.critic)
                 for k, v in stats.items():
                     sums[k] = sums.get(k, 0.0) + float(v)
                 count += 1
         return {f"loss/{k}": v / count for k, v in sums.items()}
+
+    def _losses(self, mb: Batch, adv: torch.Tensor, progress: float
+                ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Actor + critic loss of (a shard of) a minibatch, with normalized advantages ``adv``.
+
+        The two losses have disjoint parameters, so one backward of their sum gives each its
+        gradient; both are also returned (detached) in the stats.
+        """
+        mean, std = self.policy.mean_std(mb.obs)
+        pi_loss, stats = self.objective(flat(mean), flat(std**2), flat(mb.actions), mb.log_probs,
+                                        flat(mb.means), flat(mb.variances), adv, progress)
+        v_loss = self._value_loss(self.critic(mb.obs), mb.values, mb.returns)
+        critic_loss = self.cfg["critic_coef"] * v_loss
+        stats.update(value_loss=v_loss.detach(), actor_loss=pi_loss.detach(),
+                     critic_loss=critic_loss.detach())
+        return pi_loss + critic_loss, stats
 
     def _value_loss(self, values, old_values, returns):
         clip = self.cfg["value_clip"]
@@ -188,9 +209,8 @@ class Trainer:
             loss = torch.max(loss, (clipped - returns) ** 2)
         return 0.5 * loss.mean()
 
-    def _step(self, opt: torch.optim.Optimizer, module: torch.nn.Module, loss: torch.Tensor) -> torch.Tensor:
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
+    def _step(self, opt: torch.optim.Optimizer, module: torch.nn.Module) -> torch.Tensor:
+        """Clip the module's gradient (if configured), step; -> its norm before clipping."""
         max_norm = self.cfg["max_grad_norm"]
         norm = torch.nn.utils.clip_grad_norm_(module.parameters(), max_norm if max_norm else math.inf)
         opt.step()
