@@ -222,7 +222,8 @@ def main(argv: list[str] | None = None) -> int:
                 run(name, spec, max(1, 2500 // n), 16 if name in EQUIVARIANT else None, args.repeats,
                     memory=False)
     suffix = "".join(f"_{tag}" for tag, on in ((args.precision, args.precision != "float32"),
-                                                  (f"{args.shards}shards", args.shards > 1)) if on)
+                                                  (f"{args.shards}shards", args.shards > 1),
+                                                  (f"{args.threads}thread", args.threads != 2)) if on)
     out = args.out.with_name(f"networks_target{suffix}.json") if args.target else args.out
     out.parent.mkdir(parents=True, exist_ok=True)
     meta = {"machine": _cpu_name(), "threads": args.threads, "torch": torch.__version__,

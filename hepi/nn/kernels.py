@@ -209,8 +209,9 @@ class _Senders:
         n, (_, Ns, O, C) = s.stop - s.start, self.x.shape
         if self.idx is None:
             Nd = self.valid.shape[1]
+            x = self.ws.take("x", n * Ns, O * C).view(n, 1, Ns, O, C).copy_(self.x[s, None])  # cast
             out = self.ws.take("xs", n * Nd * Ns, O * C).view(n, Nd, Ns, O, C)
-            return torch.mul(self.x[s, None], self.valid[s], out=out)
+            return torch.mul(x, self.valid[s], out=out)
         Nd, K = self.idx.shape[1:]
         self.flat = _flat_index(self.idx[s], Ns) + s.start * (Ns + 1)
         xs = torch.index_select(self.rows, 0, self.flat, out=self.ws.take("xs", n * Nd * K, O * C))
@@ -269,7 +270,7 @@ class _SpatialBasis:
         _acc_colsum(self.d_b2, d_h2)
         d_a1 = torch.mm(d_h2, self.w2, out=ws.take("d_a1", rows, H))
         d_h1 = _gelu_backward(d_a1, self.h1, d_a1)
-        _acc_mm(self.d_w1, d_h1.T, self.p)
+        _acc_mm(self.d_w1.T, self.p.T, d_h1)  # as p.T @ d_h1: 3x faster than d_h1.T @ p for P + 2 = 8
 
     def grads(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         return self.d_w1[:, : self.P].contiguous(), self.d_w1[:, self.P].contiguous(), self.d_w2, self.d_b2
