@@ -106,15 +106,18 @@ def _acc_colsum(acc: Tensor, a: Tensor) -> None:
 
 
 class _Workspace:
-    """Reusable [rows, width] buffers for the blocks of one call: ``take(name, rows, width)``."""
+    """Reusable [rows, width] buffers for the blocks of one call: ``take(name, rows, width)``.
 
-    def __init__(self, rows: int, dtype: torch.dtype, device: torch.device):
-        self.rows, self.dtype, self.device, self.buffers = rows, dtype, device, {}
+    A buffer is allocated at its first (the first block is the largest) and reused by later blocks.
+    """
+
+    def __init__(self, dtype: torch.dtype, device: torch.device):
+        self.dtype, self.device, self.buffers = dtype, device, {}
 
     def take(self, name: str, rows: int, width: int) -> Tensor:
         buf = self.buffers.get(name)
-        if buf is None or buf.shape[1] != width:
-            buf = self.buffers[name] = torch.empty(self.rows, width, dtype=self.dtype, device=self.device)
+        if buf is None or buf.shape[1] != width or buf.shape[0] < rows:
+            buf = self.buffers[name] = torch.empty(rows, width, dtype=self.dtype, device=self.device)
         return buf[:rows]
 
 
@@ -138,7 +141,7 @@ class SpatialConv(Function):
         cdt = compute or x.dtype
         out = x.new_empty(B, Nd, O, C, dtype=cdt)
         blocks = _blocks(B, Nd * K * O)
-        ws = _Workspace((blocks[0].stop - blocks[0].start) * Nd * K * O, cdt, x.device)
+        ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
         senders = _Senders(x, idx, valid, ws)
         for s in blocks:
@@ -162,7 +165,7 @@ class SpatialConv(Function):
         C = wk.shape[0]
         d_wk = torch.zeros_like(wk)
         blocks = _blocks(B, Nd * K * O)
-        ws = _Workspace((blocks[0].stop - blocks[0].start) * Nd * K * O, cdt, x.device)
+        ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
         senders = _Senders(x, idx, valid, ws, need_grad=ctx.needs_input_grad[6])
         grad = grad.contiguous()
@@ -343,7 +346,7 @@ class GeluMLP(Function):
         H = w1.shape[0]
         y = rows.new_empty(rows.shape[0], w2.shape[0], dtype=cdt)
         blocks = _row_blocks(rows.shape[0], H)
-        ws = _Workspace(blocks[0].stop - blocks[0].start, cdt, x.device)
+        ws = _Workspace(cdt, x.device)
         for s in blocks:
             n = s.stop - s.start
             h1 = torch.addmm(b1_c, rows[s].to(cdt), w1_c.T, out=ws.take("h1", n, H))
@@ -365,7 +368,7 @@ class GeluMLP(Function):
         d_b1, d_b2 = w1.new_zeros(H), w1.new_zeros(D)
         d_x = rows.new_empty(rows.shape, dtype=cdt) if ctx.needs_input_grad[0] else None
         blocks = _row_blocks(rows.shape[0], H)
-        ws = _Workspace(blocks[0].stop - blocks[0].start, cdt, rows.device)
+        ws = _Workspace(cdt, rows.device)
         for s in blocks:
             n = s.stop - s.start
             g = grad[s].to(cdt)
