@@ -1,6 +1,7 @@
 """The memory-lean autograd functions equal the plain compositions, in values and gradients."""
 
 import copy
+import platform
 
 import pytest
 import torch
@@ -128,3 +129,7 @@ def test_bfloat16_gelu_mlp_and_fibre_mix_are_close_to_float64():
     bias = torch.randn(16, generator=g)
     mixed = fibre_mix(x, k, bias, torch.bfloat16)
     assert _rel(mixed, torch.einsum("bnoc,poc->bnpc", x.double(), k.double()) / 8 + bias.double()) < 2e-2
+
+
+def test_keep_freed_memory_reports_whether_glibc_took_the_settings():
+    assert kernels.keep_freed_memory() is (platform.libc_ver()[0] == "glibc")
