@@ -8,9 +8,9 @@ largest temporaries are ``block`` graphs wide. Each matches the plain compositio
 
 Precision: each function takes ``compute``, the dtype of its GEMMs and elementwise work (None =
 the input's dtype). With ``torch.bfloat16`` the inputs and weights are rounded to bfloat16 block by
-block (AMX / tensor-core GEMMs with float32 accumulation inside each product), while outputs, the
-gradients stay in the parameters' and inputs' dtypes; outputs are in the compute dtype (callers add
-them to a float32 residual stream).
+block (AMX / tensor-core GEMMs accumulate in float32 inside each product); outputs are in the compute
+dtype (callers add them to a float32 residual stream), while the gradients of weights and inputs are
+returned in their own dtypes, summed over blocks in that dtype.
 """
 
 from __future__ import annotations
@@ -108,7 +108,7 @@ def _acc_colsum(acc: Tensor, a: Tensor) -> None:
 class _Workspace:
     """Reusable [rows, width] buffers for the blocks of one call: ``take(name, rows, width)``.
 
-    A buffer is allocated at its first (the first block is the largest) and reused by later blocks.
+    A buffer is allocated at its first use (the first block is the largest) and reused by later blocks.
     """
 
     def __init__(self, dtype: torch.dtype, device: torch.device):
@@ -162,7 +162,7 @@ class SpatialConv(Function):
         poly, w1, b1, w2, b2, wk, x, idx, valid = ctx.saved_tensors
         cdt = ctx.compute
         B, Nd, K, O, P = poly.shape
-        C = wk.shape[0]
+        C, D = wk.shape
         d_wk = torch.zeros_like(wk)
         blocks = _blocks(B, Nd * K * O)
         ws = _Workspace(cdt, x.device)
@@ -179,7 +179,7 @@ class SpatialConv(Function):
                 torch.mul(senders.block(s), g, out=d_kernel.view(n, Nd, K, O, C))
             with record_function("kernel_projection"):
                 _acc_mm(d_wk, d_kernel.T, basis)
-                d_basis = torch.mm(d_kernel, wk_c, out=ws.take("d_basis", rows, D := wk.shape[1]))
+                d_basis = torch.mm(d_kernel, wk_c, out=ws.take("d_basis", rows, D))
                 if senders.need_grad:
                     kernel = torch.mm(basis, wk_c.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
             if senders.need_grad:
