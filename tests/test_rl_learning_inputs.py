@@ -1,4 +1,4 @@
-"""Inputs that make Rigid-Sliding learnable: the goal-heading actuator feature and init_std."""
+"""Inputs that make Rigid-Sliding and Rigid-Insertion learnable: the goal-heading feature, init_std."""
 
 import numpy as np
 import pytest
@@ -10,8 +10,9 @@ from hepi.nn import make_policy
 from hepi.tasks.rigid_sliding import YAW_GAINS
 
 
-def test_goal_heading_is_the_target_x_axis_and_steers_the_yaw_error_to_zero():
-    task = hepi.make("rigid-sliding", 6, seed=4)
+@pytest.mark.parametrize(("task_id", "yaw_index"), [("rigid-sliding", 2), ("rigid-insertion", 3)])
+def test_goal_heading_is_the_target_x_axis_and_steers_the_yaw_error_to_zero(task_id, yaw_index):
+    task = hepi.make(task_id, 6, seed=4)
     obs = task.reset()
     names = task.spec.act_vec
     goal_yaw = Rotation.from_quat(task.goal_quat, scalar_first=True).as_euler("xyz")[:, 2]
@@ -19,12 +20,18 @@ def test_goal_heading_is_the_target_x_axis_and_steers_the_yaw_error_to_zero():
     heading = obs.act.vec[:, 0, names.index("goal_heading")]
     np.testing.assert_allclose(heading.numpy(), expected, atol=1e-6)
     # v2 = goal_heading commands w = gain * sin(goal yaw - yaw) (closed form of the heading rule)
-    yaw = task.qpos[:, 2].copy()
-    a = torch.zeros(6, 1, 2, 2)
-    a[:, 0, 1] = heading[:, :2] * 0.1  # small: inside the clamp and the rate limit
+    yaw = task.qpos[:, yaw_index].copy()
+    dim = task.spec.dim
+    a = torch.zeros(6, 1, 2, dim)
+    a[:, 0, 1] = heading[:, :dim] * 0.1  # small: inside the clamp and the rate limit
     task.step(a)
     rate = YAW_GAINS["heading"] * 0.1 * np.sin(goal_yaw - yaw)
-    np.testing.assert_allclose(task.qpos[:, 2] - yaw, rate * task.dt, rtol=0.1, atol=1e-4)
+    np.testing.assert_allclose(task.ctrl[:, yaw_index], rate, rtol=1e-5, atol=1e-7)  # the command
+    turned = task.qpos[:, yaw_index] - yaw
+    if task_id == "rigid-sliding":
+        np.testing.assert_allclose(turned, rate * task.dt, rtol=0.1, atol=1e-4)
+    else:  # insertion's force-limited yaw servo tracks within one step only roughly: the direction
+        assert np.array_equal(np.sign(turned), np.sign(rate))
 
 
 @pytest.mark.parametrize("name", ["hepi", "transformer", "gnn", "empn"])
