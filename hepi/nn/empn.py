@@ -15,15 +15,7 @@ from torch import Tensor, nn
 from hepi.graph import Graph
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, obj_edges
-from hepi.nn.ponita import (
-    ConvNeXtBlock,
-    Kernel,
-    compute_dtype,
-    lift,
-    make_neighbours,
-    orientation_grid,
-    readout,
-)
+from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, orientation_grid, readout
 from hepi.tasks.spec import TaskSpec
 
 
@@ -44,7 +36,6 @@ class EMPN(GaussianPolicy):
                  num_layers: int = 2, widening: int = 4, degree: int = 2, heads: int = 0,
                  init_std: float = INIT_STD, precision: str = "float32"):
         super().__init__(spec)
-        compute = compute_dtype(precision)
         if num_layers < 1:
             raise ValueError(f"num_layers: must be >= 1, got {num_layers}")
         self.k = k
@@ -54,7 +45,7 @@ class EMPN(GaussianPolicy):
         self.num_vec = max(len(spec.obj_vec), len(spec.act_vec))
         self.embed = nn.Linear(self.num_scalar + self.num_vec, hidden, bias=False)
         self.kernel = Kernel(spec.dim, degree, hidden, hidden)
-        self.layers = nn.ModuleList(ConvNeXtBlock(hidden, hidden, widening, heads, compute)
+        self.layers = nn.ModuleList(ConvNeXtBlock(hidden, hidden, widening, heads, precision)
                                     for _ in range(num_layers))
         self.readout = nn.Linear(hidden, 2 * n_vec)
         self.std = ContextualStd(hidden, n_vec, dim, init_std)

@@ -17,15 +17,7 @@ from torch import Tensor, nn
 from hepi.graph import Graph
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, nearest_obj, obj_edges
-from hepi.nn.ponita import (
-    ConvNeXtBlock,
-    Kernel,
-    compute_dtype,
-    lift,
-    make_neighbours,
-    orientation_grid,
-    readout,
-)
+from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, orientation_grid, readout
 from hepi.tasks.spec import TaskSpec
 
 
@@ -42,7 +34,6 @@ class HEPi(GaussianPolicy):
                  num_layers: int = 2, widening: int = 4, degree: int = 2, heads: int = 0,
                  vn_k: int | None = None, init_std: float = INIT_STD, precision: str = "float32"):
         super().__init__(spec)
-        compute = compute_dtype(precision)
         if num_layers < 1:
             raise ValueError(f"num_layers: must be >= 1, got {num_layers}")
         if vn_k is not None and vn_k < 1:
@@ -55,7 +46,7 @@ class HEPi(GaussianPolicy):
             return Kernel(spec.dim, degree, hidden, hidden)
 
         def block(attention: bool = True) -> ConvNeXtBlock:
-            return ConvNeXtBlock(hidden, hidden, widening, heads if attention else 0, compute)
+            return ConvNeXtBlock(hidden, hidden, widening, heads if attention else 0, precision)
 
         self.embed_obj = nn.Linear(len(spec.obj_scalar) + len(spec.obj_vec), hidden, bias=False)
         self.embed_act = nn.Linear(len(spec.act_scalar) + len(spec.act_vec), hidden, bias=False)

@@ -199,7 +199,6 @@ class _Senders:
     def __init__(self, x: Tensor, idx: Tensor | None, valid: Tensor | None, ws: _Workspace,
                  need_grad: bool = False):
         self.x, self.idx, self.ws, self.need_grad = x, idx, ws, need_grad
-        B, Ns, O, C = x.shape
         if idx is None:
             self.valid = valid.to(ws.dtype)[..., None, None]  # [B, Nd, K, 1, 1]
             self.d_x = torch.empty_like(x) if need_grad else None  # every block writes its graphs

@@ -246,14 +246,15 @@ class FibreBundleConv(nn.Module):
 class ConvNeXtBlock(nn.Module):
     """Fibre-bundle convolution, LayerNorm, widened GELU MLP: returns the update (no residual).
 
-    Callers add the residual once, as the HEPi update equations do.
+    Callers add the residual once, as the HEPi update equations do. ``precision``: see
+    compute_dtype (an unknown value is an error here, when the model is built).
     """
 
     def __init__(self, channels: int, basis_dim: int, widening: int, heads: int = 0,
-                 compute: torch.dtype | None = None):
+                 precision: str = "float32"):
         super().__init__()
-        self.compute = compute
-        self.conv = FibreBundleConv(channels, basis_dim, heads, compute)
+        self.compute = compute_dtype(precision)
+        self.conv = FibreBundleConv(channels, basis_dim, heads, self.compute)
         self.norm = nn.LayerNorm(channels)
         self.mlp = nn.Sequential(
             nn.Linear(channels, widening * channels), nn.GELU(), nn.Linear(widening * channels, channels)

@@ -310,6 +310,7 @@ class RigidTask(BatchedTask):
         self.thickness = self.shape_objs[0].thickness
         self.goal_pos = np.zeros((self.num_envs, 3))
         self.goal_quat = np.tile([1.0, 0.0, 0.0, 0.0], (self.num_envs, 1))
+        self.goal_heading = np.tile([1.0, 0.0, 0.0], (self.num_envs, 1))  # target body x axis [B, 3]
         self._pose_cache = self._error_cache = None
         self.mocap_pos = self.batch.bind("mocap_pos")
         self.mocap_quat = self.batch.bind("mocap_quat")
@@ -318,6 +319,7 @@ class RigidTask(BatchedTask):
         """Store the target pose of envs ``ids`` and move the ghost (mocap body 0) there."""
         self.goal_pos[ids] = pos
         self.goal_quat[ids] = quat
+        self.goal_heading[ids] = quat_to_mat(self.goal_quat[ids])[:, :, 0]
         self.mocap_pos[ids, 0] = pos
         self.mocap_quat[ids, 0] = quat
         m = self._mask3[ids]

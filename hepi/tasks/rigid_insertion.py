@@ -27,7 +27,6 @@ from hepi.tasks.rigid import (
     SUCCESS_ANGLE,
     SUCCESS_POS,
     joints_xml,
-    quat_to_mat,
     scene_xml,
     velocity_actuators,
     yaw_quat,
@@ -106,8 +105,7 @@ class RigidInsertion(RigidSliding):
         pos, _ = self.object_pose()
         ang = np.zeros((B, 3))
         ang[:, 2] = self.qvel[:, 3]
-        goal_heading = quat_to_mat(self.goal_quat)[:, :, 0]  # as in rigid-sliding
-        act_vec = np.stack([pos - self.goal_pos, self.qvel[:, :3], ang, self.lever(), goal_heading],
+        act_vec = np.stack([pos - self.goal_pos, self.qvel[:, :3], ang, self.lever(), self.goal_heading],
                            axis=1)[:, None]
         return np.zeros((B, 1, 0, 3)), pos[:, None], act_vec, np.zeros((B, 1, 0))
 

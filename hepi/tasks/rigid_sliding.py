@@ -27,7 +27,6 @@ from hepi.tasks.rigid import (
     PLANAR_JOINTS,
     RigidTask,
     joints_xml,
-    quat_to_mat,
     scene_xml,
     velocity_actuators,
     yaw_quat,
@@ -119,8 +118,7 @@ class RigidSliding(RigidTask):
         pos, _ = self.object_pose()
         vel = np.zeros((B, 3))
         vel[:, :2] = self.qvel[:, :2]
-        goal_heading = quat_to_mat(self.goal_quat)[:, :, 0]
-        act_vec = np.stack([pos - self.goal_pos, vel, self.lever(), goal_heading], axis=1)[:, None]
+        act_vec = np.stack([pos - self.goal_pos, vel, self.lever(), self.goal_heading], axis=1)[:, None]
         return np.zeros((B, 1, 0, 3)), pos[:, None], act_vec, self.qvel[:, None, 2:3]
 
     def reward_terms(self, action, prev_action):
