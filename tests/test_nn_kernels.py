@@ -133,3 +133,75 @@ def test_bfloat16_gelu_mlp_and_fibre_mix_are_close_to_float64():
 
 def test_keep_freed_memory_reports_whether_glibc_took_the_settings():
     assert kernels.keep_freed_memory() is (platform.libc_ver()[0] == "glibc")
+
+
+def _knn_neighbourhood(B: int, N: int, K: int, g: torch.Generator):
+    """Random 2D kNN neighbourhoods with padded nodes (receivers = senders), in float64."""
+    from hepi.graph import knn
+    from hepi.nn.ponita import make_neighbours
+
+    pos = torch.randn(B, N, 3, generator=g, dtype=D64)
+    pos[..., 2] = 0.0
+    mask = torch.arange(N)[None] < torch.randint(2, N + 1, (B, 1), generator=g)
+    return make_neighbours(pos, mask, pos, mask, knn(pos, mask, K), 0)
+
+
+def _poly(nbr, grid):
+    from hepi.nn.ponita import pair_invariants, polynomial_features
+
+    return polynomial_features(pair_invariants(nbr.rel, grid.to(nbr.rel.dtype), 2), 2)
+
+
+def test_circle_grids_of_even_size_hold_each_orientation_and_its_negation_exactly():
+    from hepi.nn.ponita import antipodal, orientation_grid
+
+    assert all(antipodal(orientation_grid("circle", n)) for n in (2, 4, 8, 16, 24))
+    assert not antipodal(orientation_grid("circle", 7))
+    assert not antipodal(orientation_grid("sphere", 16)) and not antipodal(orientation_grid("hemisphere", 16))
+
+
+def test_reverse_pairs_map_every_edge_to_a_canonical_kernel_row_with_equal_invariants():
+    from hepi.nn.ponita import orientation_grid, reverse_pairs
+
+    g = torch.Generator().manual_seed(5)
+    B, N, K, O = 7, 9, 3, 8
+    nbr = _knn_neighbourhood(B, N, K, g)
+    pairs = reverse_pairs(nbr.idx, nbr.valid, O)
+    poly = _poly(nbr, orientation_grid("circle", O)).reshape(B * N * K * O, -1)
+    valid = (nbr.valid > 0).reshape(-1)
+    rows = pairs.rows.view(B * N * K, O)
+    # the canonical rows' invariants, with row 0 as the invalid slots' zero row
+    table = torch.cat([poly.new_zeros(1, poly.shape[1]),
+                       poly.view(B * N * K, O, -1)[pairs.canon].reshape(-1, poly.shape[1])])
+    assert torch.equal(table[rows[valid]].reshape(-1, poly.shape[1]),
+                       poly.view(B * N * K, O, -1)[valid].reshape(-1, poly.shape[1]))
+    assert (rows[~valid] < 0).all()
+    # a pair of edges u -> v, v -> u counts once: canonical = valid - mutual / 2
+    edges = {(b, v, u) for b, v, k in (nbr.valid > 0).nonzero().tolist() for u in [nbr.idx[b, v, k].item()]}
+    mutual = sum((b, u, v) in edges for b, v, u in edges)
+    assert mutual > 0 and len(pairs.canon) == valid.sum().item() - mutual // 2
+    assert pairs.start[-1] == len(pairs.canon) and pairs.start == sorted(pairs.start)
+
+
+@pytest.mark.parametrize("block_rows", (1 << 19, 40))
+def test_spatial_conv_with_reverse_pairs_matches_plain_autograd(block_rows, monkeypatch):
+    from hepi.nn.ponita import orientation_grid, reverse_pairs
+
+    monkeypatch.setattr(kernels, "BLOCK_ROWS", block_rows)
+    g = torch.Generator().manual_seed(6)
+    B, N, K, O, H, C = 6, 8, 3, 4, 8, 5
+    nbr = _knn_neighbourhood(B, N, K, g)
+    poly = _poly(nbr, orientation_grid("circle", O))
+    embed = torch.nn.Sequential(torch.nn.Linear(poly.shape[-1], H), torch.nn.GELU(), torch.nn.Linear(H, H),
+                                torch.nn.GELU()).to(D64)
+    kernel = torch.nn.Linear(H, C, bias=False).to(D64)
+    x = torch.randn(B, N, O, C, generator=g, dtype=D64, requires_grad=True)
+    params = [x, *embed.parameters(), kernel.weight]
+    pairs = reverse_pairs(nbr.idx, nbr.valid, O)
+    assert len(pairs.canon) < (nbr.valid > 0).sum()  # some kernels are shared
+    out = spatial_conv(poly, embed, kernel, x, nbr.idx, nbr.valid, None, pairs)
+    ref = _reference_conv(poly, embed, kernel, x, nbr.idx, nbr.valid)
+    torch.testing.assert_close(out, ref)
+    grad = torch.randn(out.shape, generator=g, dtype=D64)
+    for a, b in zip(_grads(out, params, grad), _grads(ref, params, grad), strict=True):
+        torch.testing.assert_close(a, b)

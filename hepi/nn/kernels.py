@@ -28,6 +28,7 @@ from torch.profiler import record_function
 # when the cores are oversubscribed, so fewer, larger blocks win (docs/RESULTS.md, Networks).
 BLOCK_ROWS = 1 << 17
 SERIAL_BLOCK_ROWS = 1 << 13
+ROW_QUANTUM = 256  # shared-kernel rows are padded to a multiple of this (see _KernelRows)
 # Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
 # temporaries cost more in page faults than the arithmetic on them (glibc returns them to the OS).
 _M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc mallopt parameters
@@ -120,6 +121,13 @@ class _Workspace:
             buf = self.buffers[name] = torch.empty(rows, width, dtype=self.dtype, device=self.device)
         return buf[:rows]
 
+    def take_long(self, name: str, rows: int) -> Tensor:
+        """A reusable [rows] long buffer (indices)."""
+        buf = self.buffers.get(name)
+        if buf is None or buf.shape[0] < rows:
+            buf = self.buffers[name] = torch.empty(rows, dtype=torch.long, device=self.device)
+        return buf[:rows]
+
 
 class SpatialConv(Function):
     """Basis MLP, spatial kernel and message sum in one pass over blocks of graphs.
@@ -130,31 +138,31 @@ class SpatialConv(Function):
     poly [B, Nd, K, O, P] polynomial invariants; w1 [H, P], b1 [H], w2 [D, H], b2 [D], wk [C, D];
     x [B, Ns, O, C]; idx [B, Nd, K] long indices into x (Ns = a zero row; ``valid`` None), or
     None = complete (K = Ns, ``valid`` [B, Nd, K] float). ``compute``: see the module docstring.
+    ``pairs``: a hepi.nn.ponita.ReversePairs of idx (kernels evaluated on its canonical rows only).
     Saves only its inputs.
     """
 
     @staticmethod
     def forward(ctx, poly: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, wk: Tensor, x: Tensor,
-                idx: Tensor | None, valid: Tensor | None, compute: torch.dtype | None = None) -> Tensor:
+                idx: Tensor | None, valid: Tensor | None, compute: torch.dtype | None = None,
+                pairs=None) -> Tensor:
         B, Nd, K, O, P = poly.shape
         C = x.shape[-1]
         cdt = compute or x.dtype
         out = x.new_empty(B, Nd, O, C, dtype=cdt)
-        blocks = _blocks(B, Nd * K * O)
         ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
-        senders = _Senders(x, idx, valid, ws)
-        for s in blocks:
+        senders, rows = _Senders(x, idx, valid, ws), _KernelRows(poly, pairs, ws)
+        for s in _blocks(B, Nd * K * O):
             n = s.stop - s.start
-            rows = n * Nd * K * O
-            basis = mlp.forward(poly[s].reshape(rows, P))
+            basis = mlp.forward(rows.poly(s))
             with record_function("kernel_projection"):
-                kernel = torch.mm(basis, wk_c.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
+                kernel = rows.expand(torch.mm(basis, wk_c.T, out=rows.own(C))).view(n, Nd, K, O, C)
             with record_function("spatial_aggregation"):
                 kernel.mul_(senders.block(s))
                 torch.sum(kernel, dim=2, out=out[s])
         ctx.save_for_backward(poly, w1, b1, w2, b2, wk, x, idx, valid)
-        ctx.compute = cdt
+        ctx.compute, ctx.pairs = cdt, pairs
         return out
 
     @staticmethod
@@ -164,29 +172,86 @@ class SpatialConv(Function):
         B, Nd, K, O, P = poly.shape
         C, D = wk.shape
         d_wk = torch.zeros_like(wk)
-        blocks = _blocks(B, Nd * K * O)
         ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
         senders = _Senders(x, idx, valid, ws, need_grad=ctx.needs_input_grad[6])
+        rows = _KernelRows(poly, ctx.pairs, ws)
         grad = grad.contiguous()
-        for s in blocks:
+        for s in _blocks(B, Nd * K * O):
             n = s.stop - s.start
-            rows = n * Nd * K * O
-            basis = mlp.forward(poly[s].reshape(rows, P))
+            basis = mlp.forward(rows.poly(s))
             g = grad[s, :, None].to(cdt)  # [n, Nd, 1, O, C]
             with record_function("spatial_aggregation"):
-                d_kernel = ws.take("d_kernel", rows, C)
+                d_kernel = ws.take("d_kernel", n * Nd * K * O, C)
                 torch.mul(senders.block(s), g, out=d_kernel.view(n, Nd, K, O, C))
             with record_function("kernel_projection"):
+                d_kernel = rows.reduce(d_kernel)
                 _acc_mm(d_wk, d_kernel.T, basis)
-                d_basis = torch.mm(d_kernel, wk_c, out=ws.take("d_basis", rows, D))
+                d_basis = torch.mm(d_kernel, wk_c, out=ws.take("d_basis", basis.shape[0], D))
                 if senders.need_grad:
-                    kernel = torch.mm(basis, wk_c.T, out=ws.take("kernel", rows, C)).view(n, Nd, K, O, C)
+                    kernel = rows.expand(torch.mm(basis, wk_c.T, out=rows.own(C))).view(n, Nd, K, O, C)
             if senders.need_grad:
                 with record_function("spatial_aggregation"):
                     senders.add_grad(s, kernel.mul_(g))
-            mlp.backward(d_basis.view(rows, D))
-        return None, *mlp.grads(), d_wk, senders.grad(), None, None, None
+            mlp.backward(d_basis)
+        return None, *mlp.grads(), d_wk, senders.grad(), None, None, None, None
+
+
+class _KernelRows:
+    """Which edge-orientation rows of a block evaluate the kernel, and how every row reads it.
+
+    Without pairs each row evaluates its own. With ReversePairs only the canonical slots' rows do
+    (``poly``, ``own``), padded with zero rows to a multiple of ROW_QUANTUM: GEMM libraries build
+    a kernel per new shape (oneDNN: ~0.7 ms), and the canonical count changes with every batch.
+    ``expand`` gathers the kernel of every row (a zero row for invalid slots) and ``reduce`` sums
+    the gradients of a pair's two rows onto the canonical one.
+    """
+
+    def __init__(self, poly: Tensor, pairs, ws: _Workspace):
+        self.poly_all, self.pairs, self.ws = poly, pairs, ws
+        _, Nd, K, O, P = poly.shape
+        self.slots_per_graph, self.O, self.P = Nd * K, O, P
+
+    def poly(self, s: slice) -> Tensor:
+        """Select block ``s``; its invariants on the rows that evaluate the kernel: [rows, P]."""
+        SG, O, P = self.slots_per_graph, self.O, self.P
+        block = self.poly_all[s].reshape(-1, O * P)
+        self.full = block.shape[0] * O
+        if self.pairs is None:
+            self.num = self.full
+            return block.view(-1, P)
+        c0, c1 = self.pairs.start[s.start], self.pairs.start[s.stop]
+        self.num = -(-(c1 - c0) * O // ROW_QUANTUM) * ROW_QUANTUM
+        canon = self.pairs.canon[c0:c1] - s.start * SG
+        # rows of the kernel table (row 0: zeros) per edge-orientation row of the block
+        self.map = torch.sub(self.pairs.rows[s.start * SG * O: s.stop * SG * O], c0 * O,
+                             out=self.ws.take_long("map", self.full)).clamp_(min=0)
+        rows = torch.empty(self.num, P, dtype=block.dtype, device=block.device)
+        torch.index_select(block, 0, canon, out=rows[: (c1 - c0) * O].view(c1 - c0, O * P))
+        rows[(c1 - c0) * O:].zero_()
+        return rows
+
+    def own(self, C: int) -> Tensor:
+        """The kernel buffer of the evaluated rows: [num, C]."""
+        if self.pairs is None:
+            return self.ws.take("kernel", self.num, C)
+        table = self.ws.take("table", self.num + 1, C)
+        table[0].zero_()
+        return table[1:]
+
+    def expand(self, kernel: Tensor) -> Tensor:
+        """Evaluated rows [num, C] -> every row of the block [full, C]."""
+        if self.pairs is None:
+            return kernel
+        table = self.ws.take("table", self.num + 1, kernel.shape[1])
+        return torch.index_select(table, 0, self.map, out=self.ws.take("kernel", self.full, kernel.shape[1]))
+
+    def reduce(self, d_kernel: Tensor) -> Tensor:
+        """Gradient on every row [full, C] -> on the evaluated rows [num, C]."""
+        if self.pairs is None:
+            return d_kernel
+        d_table = self.ws.take("d_table", self.num + 1, d_kernel.shape[1]).zero_()
+        return d_table.index_add_(0, self.map, d_kernel)[1:]
 
 
 class _Senders:
@@ -393,14 +458,14 @@ def _row_blocks(num_rows: int, width: int) -> list[slice]:
 
 
 def spatial_conv(poly: Tensor, embed: torch.nn.Sequential, kernel: torch.nn.Linear, x: Tensor,
-                 idx: Tensor | None, valid: Tensor, compute: torch.dtype | None = None) -> Tensor:
+                 idx: Tensor | None, valid: Tensor, compute: torch.dtype | None = None, pairs=None) -> Tensor:
     """See SpatialConv: ``embed`` = (Linear, GELU, Linear, GELU), ``kernel`` the bias-free Linear.
 
-    ``valid`` is used only for complete neighbourhoods (idx None).
+    ``valid`` is used only for complete neighbourhoods (idx None); ``pairs`` only with idx.
     """
     first, second = embed[0], embed[2]
     return SpatialConv.apply(poly, first.weight, first.bias, second.weight, second.bias, kernel.weight, x,
-                             idx, valid if idx is None else None, compute)
+                             idx, valid if idx is None else None, compute, pairs)
 
 
 def fibre_mix(x: Tensor, kernel: Tensor, bias: Tensor, compute: torch.dtype | None = None) -> Tensor:

@@ -42,6 +42,8 @@ def orientation_grid(kind: str, n: int) -> Tensor:
     if kind == "circle":
         angle = 2.0 * math.pi * i / n
         grid = torch.stack([angle.cos(), angle.sin(), torch.zeros_like(angle)], dim=-1)
+        if n % 2 == 0:  # o_{i + n/2} = -o_i exactly (reverse edges share kernels, see ReversePairs)
+            grid[n // 2:] = -grid[: n // 2]
     else:
         z = 1.0 - (2.0 * i + 1.0) / n if kind == "sphere" else 1.0 - (i + 0.5) / n
         r = (1.0 - z**2).clamp_min(0.0).sqrt()
@@ -105,15 +107,70 @@ class BasisEmbedding(nn.Module):
 
 
 @dataclass
+class ReversePairs:
+    """Slots of an index neighbourhood (receivers = senders) that read their reverse edge's kernel.
+
+    When the grid holds -o for every o (o_{i + O/2} = -o_i: even circle grids), the invariants of
+    u -> v at orientation i + O/2 equal those of v -> u at i, in 2D and 3D alike ((-rel) . (-o) =
+    rel . o). A mutual pair's spatial kernel is then evaluated once, at its canonical slot (the
+    receiver with the smaller index), and read by the other slot shifted by O/2.
+
+    canon: [U] long flat slots (b Nd K + v K + k) whose kernel is evaluated, increasing;
+    rows:  [B Nd K O] long, for each edge-orientation row, 1 + the row of its kernel among the
+           canonical rows (U O of them, graph-major), or a large negative number on invalid slots;
+    start: [B + 1] ints, the first canonical slot of each graph (start[B] = U).
+    """
+
+    canon: Tensor
+    rows: Tensor
+    start: list[int]
+
+
+def antipodal(grid: Tensor) -> bool:
+    """Whether the grid [O, 3] is its own negation as o_{i + O/2} = -o_i (O even)."""
+    O = grid.shape[0]
+    return O % 2 == 0 and torch.equal(grid[O // 2:], -grid[: O // 2])
+
+
+def reverse_pairs(idx: Tensor, valid: Tensor, O: int) -> ReversePairs:
+    """The kernel sharing of a neighbourhood whose senders are its receivers; see ReversePairs.
+
+    idx [B, N, K] long (invalid slots = N), valid [B, N, K] float 1/0, O even grid size.
+    """
+    B, N, K = idx.shape
+    dev = idx.device
+    ok = valid > 0
+    u = idx.clamp(max=N - 1)
+    back = idx.gather(1, u.reshape(B, N * K, 1).expand(B, N * K, K)).view(B, N, K, K)  # u's slots
+    v = torch.arange(N, device=dev).view(1, N, 1)
+    hit = (back == v[..., None]) & ok[..., None]  # [B, N, K, K']: u's slot k' holds v
+    mutual = hit.any(-1)
+    canonical = ok & (~mutual | (v < u))
+    flat = canonical.reshape(-1)
+    position = flat.cumsum(0) - 1  # index in canon of each canonical slot
+    graph = torch.arange(B, device=dev).view(B, 1, 1)
+    reverse = (graph * N + u) * K + hit.int().argmax(-1)  # flat slot of u -> v
+    source = torch.where(canonical, position.view(B, N, K), position[reverse])
+    shift = torch.where(canonical, 0, O // 2)
+    orient = torch.arange(O, device=dev)
+    rows = 1 + source[..., None] * O + (orient + shift[..., None]) % O  # [B, N, K, O]
+    rows = torch.where(ok[..., None], rows, -(1 << 62))
+    start = [0, *canonical.view(B, -1).sum(1).cumsum(0).tolist()]
+    return ReversePairs(flat.nonzero().squeeze(1), rows.reshape(-1), start)
+
+
+@dataclass
 class EdgeBasis:
     """The spatial basis of one neighbourhood, kept as polynomial invariants until a layer uses it.
 
     poly [B, Nd, K, O, P]; ``embed`` the edge type's BasisEmbedding. Fused convolutions evaluate
     the embedding block by block; ``dense()`` materializes it [B, Nd, K, O, D] (attention layers).
+    ``pairs``: reverse edges that share a kernel (fused convolutions evaluate it once), or None.
     """
 
     poly: Tensor
     embed: BasisEmbedding
+    pairs: ReversePairs | None = None
 
     def dense(self) -> Tensor:
         return self.embed(self.poly)
@@ -127,11 +184,13 @@ class Neighbours:
            by ``gather``), or None = every sender is in every receiver's slots (K = Ns, complete).
     valid: [B, Nd, K] float 1/0, whether the slot is a real edge.
     rel:   [B, Nd, K, 3] p_sender - p_receiver (finite everywhere, meaningless on invalid slots).
+    same_nodes: whether the senders are the receivers (node i of both), so u -> v has a reverse.
     """
 
     idx: Tensor | None
     valid: Tensor
     rel: Tensor
+    same_nodes: bool = False
 
     def gather(self, x: Tensor) -> Tensor:
         """Sender features per slot, zero on invalid slots of an index neighbourhood.
@@ -164,7 +223,7 @@ def make_neighbours(pos_src: Tensor, mask_src: Tensor, pos_dst: Tensor, mask_dst
         src_pos = pos_src.gather(1, flat[..., None].expand(B, flat.shape[1], 3)).view(B, Nd, K, 3)
         rel = src_pos - pos_dst[:, :, None, :]
         idx = torch.where(valid, idx, mask_src.shape[1])
-    return Neighbours(idx, valid.to(pos_dst.dtype), rel)
+    return Neighbours(idx, valid.to(pos_dst.dtype), rel, self_offset == 0)
 
 
 class Kernel(nn.Module):
@@ -181,7 +240,9 @@ class Kernel(nn.Module):
         degree = self.spatial.degree
         poly = polynomial_features(pair_invariants(nbr.rel, grid, self.dim), degree)
         fibre = self.fibre(polynomial_features(fibre_invariants(grid), degree))
-        return EdgeBasis(poly, self.spatial), fibre
+        share = nbr.same_nodes and nbr.idx is not None and antipodal(grid)
+        pairs = reverse_pairs(nbr.idx, nbr.valid, grid.shape[0]) if share else None
+        return EdgeBasis(poly, self.spatial, pairs), fibre
 
 
 class FibreBundleConv(nn.Module):
@@ -217,7 +278,7 @@ class FibreBundleConv(nn.Module):
             msg = self._attention_message(x_src, nbr, basis, x_dst)
         else:
             msg = spatial_conv(basis.poly, basis.embed.mlp, self.kernel, x_src, nbr.idx, nbr.valid,
-                               self.compute)
+                               self.compute, basis.pairs)
         return fibre_mix(msg, self.fibre_kernel(fibre_basis), self.bias, self.compute)
 
     def _attention_message(self, x_src: Tensor, nbr: Neighbours, basis: EdgeBasis, x_dst: Tensor) -> Tensor:
