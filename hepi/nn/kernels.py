@@ -28,6 +28,7 @@ from torch.profiler import record_function
 # when the cores are oversubscribed, so fewer, larger blocks win (docs/RESULTS.md, Networks).
 BLOCK_ROWS = 1 << 17
 SERIAL_BLOCK_ROWS = 1 << 13
+SLOT_ADDS = 8  # neighbourhoods of up to this many slots sum their messages by adds (_sum_slots)
 ROW_QUANTUM = 256  # shared-kernel rows are padded to a multiple of this (see _KernelRows)
 # Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
 # temporaries cost more in page faults than the arithmetic on them (glibc returns them to the OS).
@@ -102,8 +103,21 @@ def _acc_mm(acc: Tensor, a: Tensor, b: Tensor) -> None:
 
 
 def _acc_colsum(acc: Tensor, a: Tensor) -> None:
-    """acc += a.sum(0), summed in the accumulator's dtype."""
-    acc += a.sum(0, dtype=acc.dtype)
+    """acc += a.sum(0). CPU sums accumulate low precision in float32 and round once; asking for a
+    float32 result instead takes a path ~9x slower for bfloat16."""
+    acc += a.sum(0)
+
+
+def _sum_slots(x: Tensor, out: Tensor) -> None:
+    """out = x.sum(2) for x [n, Nd, K, O, C]: K - 1 adds when K is small (a bfloat16 sum over a
+    middle axis of 3 is ~4x slower than two adds; float32 a little slower)."""
+    K = x.shape[2]
+    if K < 2 or K > SLOT_ADDS:
+        torch.sum(x, dim=2, out=out)
+        return
+    torch.add(x[:, :, 0], x[:, :, 1], out=out)
+    for k in range(2, K):
+        out.add_(x[:, :, k])
 
 
 class _Workspace:
@@ -159,8 +173,7 @@ class SpatialConv(Function):
             with record_function("kernel_projection"):
                 kernel = rows.expand(torch.mm(basis, wk_c.T, out=rows.own(C))).view(n, Nd, K, O, C)
             with record_function("spatial_aggregation"):
-                kernel.mul_(senders.block(s))
-                torch.sum(kernel, dim=2, out=out[s])
+                _sum_slots(kernel.mul_(senders.block(s)), out[s])
         ctx.save_for_backward(poly, w1, b1, w2, b2, wk, x, idx, valid)
         ctx.compute, ctx.pairs = cdt, pairs
         return out
@@ -287,7 +300,8 @@ class _Senders:
     def add_grad(self, s: slice, d_xs: Tensor) -> None:
         """Accumulate the gradient of block ``s``'s slots, d_xs [n, Nd, K, O, C] (unmasked)."""
         if self.idx is None:
-            torch.sum(d_xs.mul_(self.valid[s]), dim=1, dtype=self.d_x.dtype, out=self.d_x[s])
+            d_xs = d_xs.mul_(self.valid[s])
+            self.d_x[s].copy_(d_xs[:, 0] if d_xs.shape[1] == 1 else d_xs.sum(1))
         else:
             self.d_rows.index_add_(0, self.flat, d_xs.view(-1, self.rows.shape[1]))
 
@@ -390,7 +404,7 @@ class FibreMix(Function):
             xb = xt[:, :, :m].copy_(rows[s].permute(2, 1, 0))  # [C, o, m]
             d_kt += torch.bmm(xb, gb)  # [C, o, p]
         d_kernel = d_kt.permute(2, 1, 0) / O  # [p, o, C]
-        d_bias = grad.sum((0, 1, 2), dtype=k_dtype)
+        d_bias = grad.reshape(-1, C).sum(0).to(k_dtype)  # as rows: ~15x faster than over (0, 1, 2)
         return d_x.view(B, N, O, C), d_kernel, d_bias, None
 
 
