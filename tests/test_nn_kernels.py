@@ -125,10 +125,17 @@ def test_bfloat16_gelu_mlp_and_fibre_mix_are_close_to_float64():
     (d_ref,) = torch.autograd.grad(ref.square().sum(), [x64])
     assert out.dtype == torch.bfloat16 and _rel(out, ref) < 2e-2
     assert d_x.dtype == torch.float32 and _rel(d_x, d_ref) < 3e-2
-    k = torch.randn(8, 8, 16, generator=g)
-    bias = torch.randn(16, generator=g)
+    # bfloat16 fibre mix: the dense block-diagonal GEMM path, values and all three gradients
+    k = torch.randn(8, 8, 16, generator=g, requires_grad=True)
+    bias = torch.randn(16, generator=g, requires_grad=True)
     mixed = fibre_mix(x, k, bias, torch.bfloat16)
-    assert _rel(mixed, torch.einsum("bnoc,poc->bnpc", x.double(), k.double()) / 8 + bias.double()) < 2e-2
+    x64, k64, bias64 = (t.detach().double().requires_grad_() for t in (x, k, bias))
+    ref = torch.einsum("bnoc,poc->bnpc", x64, k64) / 8 + bias64
+    assert mixed.dtype == torch.bfloat16 and _rel(mixed, ref) < 2e-2
+    grad = torch.randn(ref.shape, generator=g, dtype=D64)
+    for a, b in zip(_grads(mixed, [x, k, bias], grad.bfloat16()), _grads(ref, [x64, k64, bias64], grad),
+                    strict=True):
+        assert a.dtype == torch.float32 and _rel(a, b) < 3e-2
 
 
 def test_keep_freed_memory_reports_whether_glibc_took_the_settings():

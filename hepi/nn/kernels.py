@@ -363,6 +363,9 @@ class FibreMix(Function):
     Per block of nodes: a channels-first copy of the block (in cache), one batched matmul over
     channels with every operand contiguous (torch's CPU bmm copies each batch matrix of a transposed
     operand), and the bias added while writing the block back, all in ``compute``.
+    In bfloat16 the mix and its input gradient are instead one dense GEMM each with the block-diagonal
+    weight W[(o, c), (p, c')] = kernel[p, o, c] delta(c, c') / O: C times the multiply-adds, no layout
+    copies, and on AMX / tensor cores faster (docs/RESULTS.md). The kernel gradient stays per channel.
     """
 
     @staticmethod
@@ -372,15 +375,19 @@ class FibreMix(Function):
         rows = x.reshape(B * N, O, C)
         kt = (kernel.permute(2, 1, 0) / O).to(cdt).contiguous()  # [C, o, p]
         bias_c = bias.to(cdt)
-        out = x.new_empty(B * N, O, C, dtype=cdt)
-        blocks = _row_blocks(B * N, O * C)
-        xc = x.new_empty(C, blocks[0].stop - blocks[0].start, O, dtype=cdt)
-        y = torch.empty_like(xc)
-        for s in blocks:
-            m = s.stop - s.start
-            xb = xc[:, :m].copy_(rows[s].permute(2, 0, 1))  # [C, m, o]
-            yb = torch.bmm(xb, kt, out=y[:, :m])  # [C, m, p]
-            torch.add(yb.permute(1, 2, 0), bias_c, out=out[s])
+        ctx.dense = cdt == torch.bfloat16
+        if ctx.dense:
+            out = torch.addmm(bias_c.repeat(O), rows.view(B * N, O * C).to(cdt), _block_diagonal(kt))
+        else:
+            out = x.new_empty(B * N, O, C, dtype=cdt)
+            blocks = _row_blocks(B * N, O * C)
+            xc = x.new_empty(C, blocks[0].stop - blocks[0].start, O, dtype=cdt)
+            y = torch.empty_like(xc)
+            for s in blocks:
+                m = s.stop - s.start
+                xb = xc[:, :m].copy_(rows[s].permute(2, 0, 1))  # [C, m, o]
+                yb = torch.bmm(xb, kt, out=y[:, :m])  # [C, m, p]
+                torch.add(yb.permute(1, 2, 0), bias_c, out=out[s])
         ctx.save_for_backward(rows, kt)
         ctx.shape, ctx.dtypes = x.shape, (x.dtype, kernel.dtype)
         return out.view(B, N, O, C)
@@ -391,8 +398,11 @@ class FibreMix(Function):
         B, N, O, C = ctx.shape
         x_dtype, k_dtype = ctx.dtypes
         g_rows = grad.reshape(B * N, O, C)
-        kt_t = kt.transpose(1, 2).contiguous()  # [C, p, o]
-        d_x = rows.new_empty(B * N, O, C, dtype=x_dtype)
+        if ctx.dense:
+            d_x = torch.mm(g_rows.view(B * N, O * C).to(kt.dtype), _block_diagonal(kt).T).to(x_dtype)
+        else:
+            d_x = rows.new_empty(B * N, O, C, dtype=x_dtype)
+            kt_t = kt.transpose(1, 2).contiguous()  # [C, p, o]
         d_kt = torch.zeros(kt.shape, dtype=k_dtype, device=kt.device)
         blocks = _row_blocks(B * N, O * C)
         size = blocks[0].stop - blocks[0].start
@@ -400,12 +410,21 @@ class FibreMix(Function):
         for s in blocks:
             m = s.stop - s.start
             gb = gc[:, :m].copy_(g_rows[s].permute(2, 0, 1))  # [C, m, p]
-            d_x[s].copy_(torch.bmm(gb, kt_t, out=dxc[:, :m]).permute(1, 2, 0))
+            if not ctx.dense:
+                d_x[s].copy_(torch.bmm(gb, kt_t, out=dxc[:, :m]).permute(1, 2, 0))
             xb = xt[:, :, :m].copy_(rows[s].permute(2, 1, 0))  # [C, o, m]
             d_kt += torch.bmm(xb, gb)  # [C, o, p]
         d_kernel = d_kt.permute(2, 1, 0) / O  # [p, o, C]
         d_bias = grad.reshape(-1, C).sum(0).to(k_dtype)  # as rows: ~15x faster than over (0, 1, 2)
         return d_x.view(B, N, O, C), d_kernel, d_bias, None
+
+
+def _block_diagonal(kt: Tensor) -> Tensor:
+    """The dense fibre-mix weight of kt [C, o, p]: W [(o, c), (p, c')] = kt[c, o, p] delta(c, c')."""
+    C, O, _ = kt.shape
+    w = kt.new_zeros(O, C, O, C)
+    w.diagonal(0, 1, 3).copy_(kt.permute(1, 2, 0))  # w[o, c, p, c] = kt[c, o, p]
+    return w.view(O * C, O * C)
 
 
 class GeluMLP(Function):
