@@ -190,23 +190,43 @@ def test_reverse_pairs_map_every_edge_to_a_canonical_kernel_row_with_equal_invar
     assert pairs.start[-1] == len(pairs.canon) and pairs.start == sorted(pairs.start)
 
 
+@pytest.mark.parametrize("degree", (1, 2, 3))
+def test_planar_frames_turn_edge_monomials_into_the_invariants_at_every_orientation(degree):
+    from hepi.nn.ponita import orientation_grid, pair_invariants, planar_frames, polynomial_features
+
+    g = torch.Generator().manual_seed(7)
+    rel = torch.randn(4, 5, 3, generator=g, dtype=D64)
+    rel[..., 2] = 0.0
+    grid = orientation_grid("circle", 8).double()
+    invariants = polynomial_features(pair_invariants(rel, grid, 2), degree)  # [4, 5, O, P]
+    frames = planar_frames(grid, degree)
+    assert frames.shape == (8, invariants.shape[-1], invariants.shape[-1])
+    from_edges = torch.einsum("opq,bnq->bnop", frames, polynomial_features(rel[..., :2], degree))
+    torch.testing.assert_close(from_edges, invariants, rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("block_rows", (1 << 19, 40))
-def test_spatial_conv_with_reverse_pairs_matches_plain_autograd(block_rows, monkeypatch):
-    from hepi.nn.ponita import orientation_grid, reverse_pairs
+@pytest.mark.parametrize(("per_edge", "share"), ((False, True), (True, True), (True, False)))
+def test_spatial_conv_with_reverse_pairs_matches_plain_autograd(block_rows, per_edge, share, monkeypatch):
+    """Shared reverse kernels and/or the invariants per edge (frames) instead of per edge-orientation row."""
+    from hepi.nn.ponita import orientation_grid, planar_frames, polynomial_features, reverse_pairs
 
     monkeypatch.setattr(kernels, "BLOCK_ROWS", block_rows)
     g = torch.Generator().manual_seed(6)
     B, N, K, O, H, C = 6, 8, 3, 4, 8, 5
     nbr = _knn_neighbourhood(B, N, K, g)
-    poly = _poly(nbr, orientation_grid("circle", O))
+    grid = orientation_grid("circle", O).double()
+    poly = _poly(nbr, grid)
+    frame = planar_frames(grid, 2) if per_edge else None
+    rows = polynomial_features(nbr.rel[..., :2], 2)[..., None, :] if per_edge else poly
     embed = torch.nn.Sequential(torch.nn.Linear(poly.shape[-1], H), torch.nn.GELU(), torch.nn.Linear(H, H),
                                 torch.nn.GELU()).to(D64)
     kernel = torch.nn.Linear(H, C, bias=False).to(D64)
     x = torch.randn(B, N, O, C, generator=g, dtype=D64, requires_grad=True)
     params = [x, *embed.parameters(), kernel.weight]
-    pairs = reverse_pairs(nbr.idx, nbr.valid, O)
-    assert len(pairs.canon) < (nbr.valid > 0).sum()  # some kernels are shared
-    out = spatial_conv(poly, embed, kernel, x, nbr.idx, nbr.valid, None, pairs)
+    pairs = reverse_pairs(nbr.idx, nbr.valid, O) if share else None
+    assert not share or len(pairs.canon) < (nbr.valid > 0).sum()  # some kernels are shared
+    out = spatial_conv(rows, embed, kernel, x, nbr.idx, nbr.valid, None, pairs, frame)
     ref = _reference_conv(poly, embed, kernel, x, nbr.idx, nbr.valid)
     torch.testing.assert_close(out, ref)
     grad = torch.randn(out.shape, generator=g, dtype=D64)

@@ -149,7 +149,8 @@ class SpatialConv(Function):
     msg[b, v, o, c] = sum_k kernel[b, v, k, o, c] * x_k[b, v, o, c] * valid[b, v, k], with
     kernel = gelu(W2 gelu(W1 poly + b1) + b2) @ Wk.T on each edge-orientation row.
 
-    poly [B, Nd, K, O, P] polynomial invariants; w1 [H, P], b1 [H], w2 [D, H], b2 [D], wk [C, D];
+    poly [B, Nd, K, Q, P] polynomial invariants, Q rows per edge of R = O / Q orientations each:
+    w1 [R H, P], b1 [R H] (the first layer of all R at once), w2 [D, H], b2 [D], wk [C, D];
     x [B, Ns, O, C]; idx [B, Nd, K] long indices into x (Ns = a zero row; ``valid`` None), or
     None = complete (K = Ns, ``valid`` [B, Nd, K] float). ``compute``: see the module docstring.
     ``pairs``: a hepi.nn.ponita.ReversePairs of idx (kernels evaluated on its canonical rows only).
@@ -160,13 +161,13 @@ class SpatialConv(Function):
     def forward(ctx, poly: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, wk: Tensor, x: Tensor,
                 idx: Tensor | None, valid: Tensor | None, compute: torch.dtype | None = None,
                 pairs=None) -> Tensor:
-        B, Nd, K, O, P = poly.shape
-        C = x.shape[-1]
+        B, Nd, K = poly.shape[:3]
+        O, C = x.shape[2:]
         cdt = compute or x.dtype
         out = x.new_empty(B, Nd, O, C, dtype=cdt)
         ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
-        senders, rows = _Senders(x, idx, valid, ws), _KernelRows(poly, pairs, ws)
+        senders, rows = _Senders(x, idx, valid, ws), _KernelRows(poly, O, pairs, ws)
         for s in _blocks(B, Nd * K * O):
             n = s.stop - s.start
             basis = mlp.forward(rows.poly(s))
@@ -182,13 +183,13 @@ class SpatialConv(Function):
     def backward(ctx, grad: Tensor):
         poly, w1, b1, w2, b2, wk, x, idx, valid = ctx.saved_tensors
         cdt = ctx.compute
-        B, Nd, K, O, P = poly.shape
-        C, D = wk.shape
+        B, Nd, K = poly.shape[:3]
+        O, (C, D) = x.shape[2], wk.shape
         d_wk = torch.zeros_like(wk)
         ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
         senders = _Senders(x, idx, valid, ws, need_grad=ctx.needs_input_grad[6])
-        rows = _KernelRows(poly, ctx.pairs, ws)
+        rows = _KernelRows(poly, O, ctx.pairs, ws)
         grad = grad.contiguous()
         for s in _blocks(B, Nd * K * O):
             n = s.stop - s.start
@@ -214,35 +215,36 @@ class _KernelRows:
     """Which edge-orientation rows of a block evaluate the kernel, and how every row reads it.
 
     Without pairs each row evaluates its own. With ReversePairs only the canonical slots' rows do
-    (``poly``, ``own``), padded with zero rows to a multiple of ROW_QUANTUM: GEMM libraries build
-    a kernel per new shape (oneDNN: ~0.7 ms), and the canonical count changes with every batch.
+    (``poly``, ``own``), padded with zero rows to about a multiple of ROW_QUANTUM: GEMM libraries
+    build a kernel per new shape (oneDNN: ~0.7 ms), and the canonical count changes with every batch.
     ``expand`` gathers the kernel of every row (a zero row for invalid slots) and ``reduce`` sums
     the gradients of a pair's two rows onto the canonical one.
     """
 
-    def __init__(self, poly: Tensor, pairs, ws: _Workspace):
-        self.poly_all, self.pairs, self.ws = poly, pairs, ws
-        _, Nd, K, O, P = poly.shape
-        self.slots_per_graph, self.O, self.P = Nd * K, O, P
+    def __init__(self, poly: Tensor, O: int, pairs, ws: _Workspace):
+        self.poly_all, self.O, self.pairs, self.ws = poly, O, pairs, ws
+        _, Nd, K, self.Q, self.P = poly.shape
+        self.slots_per_graph, self.quantum = Nd * K, max(1, ROW_QUANTUM // O)  # quantum in slots
 
     def poly(self, s: slice) -> Tensor:
-        """Select block ``s``; its invariants on the rows that evaluate the kernel: [rows, P]."""
-        SG, O, P = self.slots_per_graph, self.O, self.P
-        block = self.poly_all[s].reshape(-1, O * P)
+        """Select block ``s``; the invariants of its slots that evaluate the kernel: [slots Q, P]."""
+        SG, O, Q, P = self.slots_per_graph, self.O, self.Q, self.P
+        block = self.poly_all[s].reshape(-1, Q * P)  # one row per slot
         self.full = block.shape[0] * O
         if self.pairs is None:
             self.num = self.full
             return block.view(-1, P)
         c0, c1 = self.pairs.start[s.start], self.pairs.start[s.stop]
-        self.num = -(-(c1 - c0) * O // ROW_QUANTUM) * ROW_QUANTUM
+        slots = -(-(c1 - c0) // self.quantum) * self.quantum
+        self.num = slots * O
         canon = self.pairs.canon[c0:c1] - s.start * SG
         # rows of the kernel table (row 0: zeros) per edge-orientation row of the block
         self.map = torch.sub(self.pairs.rows[s.start * SG * O: s.stop * SG * O], c0 * O,
                              out=self.ws.take_long("map", self.full)).clamp_(min=0)
-        rows = torch.empty(self.num, P, dtype=block.dtype, device=block.device)
-        torch.index_select(block, 0, canon, out=rows[: (c1 - c0) * O].view(c1 - c0, O * P))
-        rows[(c1 - c0) * O:].zero_()
-        return rows
+        rows = torch.empty(slots, Q * P, dtype=block.dtype, device=block.device)
+        torch.index_select(block, 0, canon, out=rows[: c1 - c0])
+        rows[c1 - c0:].zero_()
+        return rows.view(-1, P)
 
     def own(self, C: int) -> Tensor:
         """The kernel buffer of the evaluated rows: [num, C]."""
@@ -317,41 +319,48 @@ class _Senders:
 class _SpatialBasis:
     """The basis MLP gelu(W2 gelu(W1 p + b1) + b2) on blocks of rows, in workspace buffers.
 
+    The first layer may hold R stacked layers (w1 [R H, P]): each input row then gives R rows.
     The first bias rides in its GEMM: p gets a ones column (and a zero column: an even inner size
     for the bfloat16 kernels), W1 the column b1. ``backward`` accumulates the weight gradients of
     the block last run by ``forward``; ``grads()`` returns d_w1, d_b1, d_w2, d_b2.
     """
 
     def __init__(self, ws: _Workspace, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, dtype: torch.dtype):
-        self.ws, self.P = ws, w1.shape[1]
+        self.ws, self.P, self.H = ws, w1.shape[1], w2.shape[1]
         zero = torch.zeros_like(b1)[:, None]
-        self.w1 = torch.cat([w1, b1[:, None], zero], dim=1).to(dtype)  # [H, P + 2]
+        self.w1 = torch.cat([w1, b1[:, None], zero], dim=1).to(dtype)  # [R H, P + 2]
         self.w2, self.b2 = w2.to(dtype), b2.to(dtype)
         self.d_w1 = torch.zeros(self.w1.shape, dtype=w1.dtype, device=w1.device)
         self.d_w2, self.d_b2 = torch.zeros_like(w2), torch.zeros_like(b2)
+        self.filled = 0  # rows of the p buffer whose constant columns are set
 
     @record_function("basis_mlp")
     def forward(self, poly: Tensor) -> Tensor:
-        """poly [rows, P] -> basis [rows, D] (a workspace buffer)."""
-        ws, rows, (H, D) = self.ws, poly.shape[0], (self.w1.shape[0], self.w2.shape[0])
-        p = self.p = ws.take("p", rows, self.P + 2)
+        """poly [n, P] -> basis [n R, D] (a workspace buffer)."""
+        ws, n, H, D = self.ws, poly.shape[0], self.H, self.w2.shape[0]
+        rows = n * (self.w1.shape[0] // H)
+        buffer = ws.buffers.get("p")
+        p = self.p = ws.take("p", n, self.P + 2)
+        if ws.buffers["p"] is not buffer or n > self.filled:  # a new buffer: set the constant columns
+            full = ws.buffers["p"]
+            full[:, self.P], full[:, self.P + 1] = 1.0, 0.0
+            self.filled = full.shape[0]
         p[:, : self.P].copy_(poly)
-        p[:, self.P] = 1.0
-        p[:, self.P + 1] = 0.0
-        self.h1 = torch.mm(p, self.w1.T, out=ws.take("h1", rows, H))
+        self.h1 = torch.mm(p, self.w1.T, out=ws.take("h1", rows, H).view(n, -1)).view(rows, H)
         self.a1 = _gelu(self.h1, ws.take("a1", rows, H))
         self.h2 = torch.addmm(self.b2, self.a1, self.w2.T, out=ws.take("h2", rows, D))
         return _gelu(self.h2, ws.take("basis", rows, D))
 
     @record_function("basis_mlp")
     def backward(self, d_basis: Tensor) -> None:
-        ws, rows, H = self.ws, d_basis.shape[0], self.w1.shape[0]
+        ws, rows, H = self.ws, d_basis.shape[0], self.H
         d_h2 = _gelu_backward(d_basis, self.h2, self.h2)  # in place: h2 is not needed after this
         _acc_mm(self.d_w2, d_h2.T, self.a1)
         _acc_colsum(self.d_b2, d_h2)
         d_a1 = torch.mm(d_h2, self.w2, out=ws.take("d_a1", rows, H))
         d_h1 = _gelu_backward(d_a1, self.h1, d_a1)
-        _acc_mm(self.d_w1.T, self.p.T, d_h1)  # as p.T @ d_h1: 3x faster than d_h1.T @ p for P + 2 = 8
+        # as p.T @ d_h1: 3x faster than d_h1.T @ p for P + 2 = 8
+        _acc_mm(self.d_w1.T, self.p.T, d_h1.view(self.p.shape[0], -1))
 
     def grads(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         return self.d_w1[:, : self.P].contiguous(), self.d_w1[:, self.P].contiguous(), self.d_w2, self.d_b2
@@ -491,13 +500,20 @@ def _row_blocks(num_rows: int, width: int) -> list[slice]:
 
 
 def spatial_conv(poly: Tensor, embed: torch.nn.Sequential, kernel: torch.nn.Linear, x: Tensor,
-                 idx: Tensor | None, valid: Tensor, compute: torch.dtype | None = None, pairs=None) -> Tensor:
+                 idx: Tensor | None, valid: Tensor, compute: torch.dtype | None = None, pairs=None,
+                 frame: Tensor | None = None) -> Tensor:
     """See SpatialConv: ``embed`` = (Linear, GELU, Linear, GELU), ``kernel`` the bias-free Linear.
 
     ``valid`` is used only for complete neighbourhoods (idx None); ``pairs`` only with idx.
+    ``frame`` T [O, P, P] (hepi.nn.ponita.planar_frames): poly [B, Nd, K, 1, P] holds one row per
+    edge and the first layer at orientation o is W1 T[o].
     """
     first, second = embed[0], embed[2]
-    return SpatialConv.apply(poly, first.weight, first.bias, second.weight, second.bias, kernel.weight, x,
+    w1, b1 = first.weight, first.bias
+    if frame is not None:
+        w1 = torch.einsum("hp,opq->ohq", w1, frame).reshape(-1, w1.shape[1])  # [O H, P]
+        b1 = b1.repeat(frame.shape[0])
+    return SpatialConv.apply(poly, w1, b1, second.weight, second.bias, kernel.weight, x,
                              idx, valid if idx is None else None, compute, pairs)
 
 

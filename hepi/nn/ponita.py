@@ -77,6 +77,28 @@ def pair_invariants(rel: Tensor, grid: Tensor, dim: int) -> Tensor:
     return torch.stack([a1, a2], dim=-1)
 
 
+def planar_frames(grid: Tensor, degree: int) -> Tensor:
+    """T [O, P, P] with polynomial_features(a(rel, o)) = T[o] @ polynomial_features(rel[:2]), in 2D.
+
+    The invariants a = (rel . o, o x rel) = R_o rel are linear in rel (R_o = [[c, s], [-s, c]]), so
+    the degree-k monomials of a are the k-fold Kronecker power of R_o applied to those of rel: T is
+    block-diagonal. A first layer W1 at every orientation is then W1 T[o] on one row per edge.
+    """
+    O, (c, s) = grid.shape[0], (grid[:, 0], grid[:, 1])
+    rot = torch.stack([torch.stack([c, s], -1), torch.stack([-s, c], -1)], -2)  # [O, 2, 2]
+    blocks, cur = [rot], rot
+    for _ in range(degree - 1):
+        n, m = cur.shape[1:]
+        cur = torch.einsum("oab,ocd->oacbd", cur, rot).reshape(O, 2 * n, 2 * m)
+        blocks.append(cur)
+    P = sum(b.shape[1] for b in blocks)
+    frames, i = grid.new_zeros(O, P, P), 0
+    for b in blocks:
+        frames[:, i: i + b.shape[1], i: i + b.shape[1]] = b
+        i += b.shape[1]
+    return frames
+
+
 def fibre_invariants(grid: Tensor) -> Tensor:
     """o . o' for every pair of grid orientations: [O, O, 1] (receiver orientation first)."""
     return (grid @ grid.T)[..., None]
@@ -163,17 +185,26 @@ def reverse_pairs(idx: Tensor, valid: Tensor, O: int) -> ReversePairs:
 class EdgeBasis:
     """The spatial basis of one neighbourhood, kept as polynomial invariants until a layer uses it.
 
-    poly [B, Nd, K, O, P]; ``embed`` the edge type's BasisEmbedding. Fused convolutions evaluate
-    the embedding block by block; ``dense()`` materializes it [B, Nd, K, O, D] (attention layers).
-    ``pairs``: reverse edges that share a kernel (fused convolutions evaluate it once), or None.
+    poly [B, Nd, K, O, P] the invariants' polynomial features at every orientation, or, with
+    ``frame`` T [O, P, P] (2D), [B, Nd, K, 1, P] those of the relative position, one row per edge
+    (T[o] @ poly gives orientation o; see planar_frames). ``embed`` the edge type's BasisEmbedding.
+    Fused convolutions evaluate the embedding block by block; ``dense()`` materializes it
+    [B, Nd, K, O, D] (attention layers). ``pairs``: reverse edges that share a kernel, or None.
     """
 
     poly: Tensor
     embed: BasisEmbedding
     pairs: ReversePairs | None = None
+    frame: Tensor | None = None
+
+    def invariants(self) -> Tensor:
+        """Polynomial features of the invariants at every orientation: [B, Nd, K, O, P]."""
+        if self.frame is None:
+            return self.poly
+        return torch.einsum("opq,bnkq->bnkop", self.frame, self.poly[..., 0, :])
 
     def dense(self) -> Tensor:
-        return self.embed(self.poly)
+        return self.embed(self.invariants())
 
 
 @dataclass
@@ -238,11 +269,15 @@ class Kernel(nn.Module):
     def forward(self, nbr: Neighbours, grid: Tensor) -> tuple[EdgeBasis, Tensor]:
         """-> spatial basis (as polynomial invariants), fibre basis [O, O, D]."""
         degree = self.spatial.degree
-        poly = polynomial_features(pair_invariants(nbr.rel, grid, self.dim), degree)
+        if self.dim == 2:  # one row per edge; orientations through the first layer (planar_frames)
+            frame = planar_frames(grid, degree)
+            poly = polynomial_features(nbr.rel[..., :2], degree)[..., None, :]
+        else:
+            frame, poly = None, polynomial_features(pair_invariants(nbr.rel, grid, self.dim), degree)
         fibre = self.fibre(polynomial_features(fibre_invariants(grid), degree))
         share = nbr.same_nodes and nbr.idx is not None and antipodal(grid)
         pairs = reverse_pairs(nbr.idx, nbr.valid, grid.shape[0]) if share else None
-        return EdgeBasis(poly, self.spatial, pairs), fibre
+        return EdgeBasis(poly, self.spatial, pairs, frame), fibre
 
 
 class FibreBundleConv(nn.Module):
@@ -278,7 +313,7 @@ class FibreBundleConv(nn.Module):
             msg = self._attention_message(x_src, nbr, basis, x_dst)
         else:
             msg = spatial_conv(basis.poly, basis.embed.mlp, self.kernel, x_src, nbr.idx, nbr.valid,
-                               self.compute, basis.pairs)
+                               self.compute, basis.pairs, basis.frame)
         return fibre_mix(msg, self.fibre_kernel(fibre_basis), self.bias, self.compute)
 
     def _attention_message(self, x_src: Tensor, nbr: Neighbours, basis: EdgeBasis, x_dst: Tensor) -> Tensor:
