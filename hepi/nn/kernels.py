@@ -23,11 +23,12 @@ from torch.autograd import Function
 from torch.nn import functional as F
 from torch.profiler import record_function
 
-# Edge-orientation rows per block. One thread: cache-sized blocks (2 MiB of float32 at 64 channels)
-# are fastest. Several threads: every op is a parallel region whose barrier costs a scheduler slice
-# when the cores are oversubscribed, so fewer, larger blocks win (docs/RESULTS.md, Networks).
+# Edge-orientation rows per block. One thread (also each worker of ShardedBackward): blocks whose
+# [rows, 64] activations take 2 MiB (8192 float32 rows, 16384 bfloat16) are fastest. Several
+# threads: every op is a parallel region whose barrier costs a scheduler slice when the cores are
+# oversubscribed, so fewer, larger blocks win (docs/RESULTS.md, Networks).
 BLOCK_ROWS = 1 << 17
-SERIAL_BLOCK_ROWS = 1 << 13
+SERIAL_BLOCK_BYTES = 1 << 21
 SLOT_ADDS = 8  # neighbourhoods of up to this many slots sum their messages by adds (_sum_slots)
 ROW_QUANTUM = 256  # shared-kernel rows are padded to a multiple of this (see _KernelRows)
 # Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
@@ -72,12 +73,14 @@ def _flat_index(idx: Tensor, Ns: int) -> Tensor:
     return (idx + offset).reshape(-1)
 
 
-def _block_rows() -> int:
-    return min(BLOCK_ROWS, SERIAL_BLOCK_ROWS) if torch.get_num_threads() == 1 else BLOCK_ROWS
+def _block_rows(dtype: torch.dtype) -> int:
+    if torch.get_num_threads() > 1:
+        return BLOCK_ROWS
+    return min(BLOCK_ROWS, SERIAL_BLOCK_BYTES // (64 * dtype.itemsize))
 
 
-def _blocks(batch: int, rows_per_graph: int) -> list[slice]:
-    size = max(1, _block_rows() // max(1, rows_per_graph))
+def _blocks(batch: int, rows_per_graph: int, dtype: torch.dtype) -> list[slice]:
+    size = max(1, _block_rows(dtype) // max(1, rows_per_graph))
     return [slice(i, min(i + size, batch)) for i in range(0, batch, size)]
 
 
@@ -168,7 +171,7 @@ class SpatialConv(Function):
         ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
         senders, rows = _Senders(x, idx, valid, ws), _KernelRows(poly, O, pairs, ws)
-        for s in _blocks(B, Nd * K * O):
+        for s in _blocks(B, Nd * K * O, cdt):
             n = s.stop - s.start
             basis = mlp.forward(rows.poly(s))
             with record_function("kernel_projection"):
@@ -191,7 +194,7 @@ class SpatialConv(Function):
         senders = _Senders(x, idx, valid, ws, need_grad=ctx.needs_input_grad[6])
         rows = _KernelRows(poly, O, ctx.pairs, ws)
         grad = grad.contiguous()
-        for s in _blocks(B, Nd * K * O):
+        for s in _blocks(B, Nd * K * O, cdt):
             n = s.stop - s.start
             basis = mlp.forward(rows.poly(s))
             g = grad[s, :, None].to(cdt)  # [n, Nd, 1, O, C]
@@ -389,7 +392,7 @@ class FibreMix(Function):
             out = torch.addmm(bias_c.repeat(O), rows.view(B * N, O * C).to(cdt), _block_diagonal(kt))
         else:
             out = x.new_empty(B * N, O, C, dtype=cdt)
-            blocks = _row_blocks(B * N, O * C)
+            blocks = _row_blocks(B * N, O * C, cdt)
             xc = x.new_empty(C, blocks[0].stop - blocks[0].start, O, dtype=cdt)
             y = torch.empty_like(xc)
             for s in blocks:
@@ -413,7 +416,7 @@ class FibreMix(Function):
             d_x = rows.new_empty(B * N, O, C, dtype=x_dtype)
             kt_t = kt.transpose(1, 2).contiguous()  # [C, p, o]
         d_kt = torch.zeros(kt.shape, dtype=k_dtype, device=kt.device)
-        blocks = _row_blocks(B * N, O * C)
+        blocks = _row_blocks(B * N, O * C, kt.dtype)
         size = blocks[0].stop - blocks[0].start
         gc, xt, dxc = (kt.new_empty(*shape) for shape in ((C, size, O), (C, O, size), (C, size, O)))
         for s in blocks:
@@ -451,7 +454,7 @@ class GeluMLP(Function):
         w1_c, b1_c, w2_c, b2_c = _cast(cdt, w1, b1, w2, b2)
         H = w1.shape[0]
         y = rows.new_empty(rows.shape[0], w2.shape[0], dtype=cdt)
-        blocks = _row_blocks(rows.shape[0], H)
+        blocks = _row_blocks(rows.shape[0], H, cdt)
         ws = _Workspace(cdt, x.device)
         for s in blocks:
             n = s.stop - s.start
@@ -473,7 +476,7 @@ class GeluMLP(Function):
         d_w1, d_w2 = torch.zeros_like(w1), torch.zeros_like(w2)
         d_b1, d_b2 = w1.new_zeros(H), w1.new_zeros(D)
         d_x = rows.new_empty(rows.shape, dtype=cdt) if ctx.needs_input_grad[0] else None
-        blocks = _row_blocks(rows.shape[0], H)
+        blocks = _row_blocks(rows.shape[0], H, cdt)
         ws = _Workspace(cdt, rows.device)
         for s in blocks:
             n = s.stop - s.start
@@ -493,9 +496,9 @@ class GeluMLP(Function):
         return d_x, d_w1, d_b1, d_w2, d_b2, None, None
 
 
-def _row_blocks(num_rows: int, width: int) -> list[slice]:
-    """Row blocks of about _block_rows() * 64 elements of a ``width``-wide activation."""
-    size = max(1, _block_rows() * 64 // width)
+def _row_blocks(num_rows: int, width: int, dtype: torch.dtype) -> list[slice]:
+    """Row blocks of about _block_rows(dtype) * 64 elements of a ``width``-wide activation."""
+    size = max(1, _block_rows(dtype) * 64 // width)
     return [slice(i, min(i + size, num_rows)) for i in range(0, num_rows, size)]
 
 
