@@ -392,7 +392,7 @@ class FibreMix(Function):
             out = torch.addmm(bias_c.repeat(O), rows.view(B * N, O * C).to(cdt), _block_diagonal(kt))
         else:
             out = x.new_empty(B * N, O, C, dtype=cdt)
-            blocks = _row_blocks(B * N, O * C, cdt)
+            blocks = _row_blocks(B * N, O * C, torch.float32)  # see backward
             xc = x.new_empty(C, blocks[0].stop - blocks[0].start, O, dtype=cdt)
             y = torch.empty_like(xc)
             for s in blocks:
@@ -416,7 +416,9 @@ class FibreMix(Function):
             d_x = rows.new_empty(B * N, O, C, dtype=x_dtype)
             kt_t = kt.transpose(1, 2).contiguous()  # [C, p, o]
         d_kt = torch.zeros(kt.shape, dtype=k_dtype, device=kt.device)
-        blocks = _row_blocks(B * N, O * C, kt.dtype)
+        # float32-sized node blocks in either dtype: the layout copies are fastest at 512 nodes of O C = 1024
+        # (13 k nodes, bf16, fwd+bwd: 256 / 512 / 1024 nodes per block -> 106 / 109 / 147 ms)
+        blocks = _row_blocks(B * N, O * C, torch.float32)
         size = blocks[0].stop - blocks[0].start
         gc, xt, dxc = (kt.new_empty(*shape) for shape in ((C, size, O), (C, O, size), (C, size, O)))
         for s in blocks:
