@@ -19,6 +19,7 @@ once). glibc keeps freed memory (hepi.nn.kernels.keep_freed_memory).
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import platform
@@ -77,7 +78,11 @@ def time_model(policy, graph, backward: bool, repeats: int, shards: ShardedBackw
 
 
 def peak_memory(policy, graph, backward: bool) -> int:
-    """Peak bytes of live tensors during one forward (+ backward) pass."""
+    """Peak bytes of live tensors during one forward (+ backward) pass.
+
+    The profiler's records sit in reference cycles; until collected, every garbage-collector pass
+    walks them, and later passes of the network ran ~18% slower (2 shards, bf16): collected here.
+    """
     policy.zero_grad(set_to_none=True)
     with profile(activities=[ProfilerActivity.CPU], profile_memory=True, record_shapes=True,
                  with_stack=True) as prof:
@@ -94,6 +99,8 @@ def peak_memory(policy, graph, backward: bool) -> int:
         elif name == "DESTROY":
             live -= size
         peak = max(peak, live)
+    del prof
+    gc.collect()
     return peak
 
 
@@ -159,14 +166,15 @@ def measure(name: str, spec, batch: int, ori_dim: int | None, repeats: int, memo
     row = {"model": name, "task": spec.name, "num_obj": graph.obj.num_nodes, "num_act": spec.num_act,
            "ori_dim": ori_dim, "batch": batch, "precision": precision, "shards": shards}
     pool = ShardedBackward(shards) if shards > 1 else None
-    for backward, key in ((False, "forward"), (True, "forward_backward")):
+    passes = ((False, "forward"), (True, "forward_backward"))
+    for backward, key in passes:
         row[f"{key}_s"], row[f"{key}_cpu_s"] = time_model(policy, graph, backward, repeats,
                                                           pool if backward else None)
         row[f"{key}_s_per_1000"] = row[f"{key}_s"] * 1000 / batch
         row[f"{key}_cpu_s_per_1000"] = row[f"{key}_cpu_s"] * 1000 / batch
-        if memory:
-            # the profiler sees only this thread's tensors: shards run here one after the other
-            row[f"{key}_peak_mib"] = peak_memory(policy, graph, backward) / 2**20
+    for backward, key in passes if memory else ():  # memory last, see peak_memory
+        # the profiler sees only this thread's tensors: shards run here one after the other
+        row[f"{key}_peak_mib"] = peak_memory(policy, graph, backward) / 2**20
     return row
 
 
