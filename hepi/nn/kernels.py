@@ -126,23 +126,20 @@ def _sum_slots(x: Tensor, out: Tensor) -> None:
 class _Workspace:
     """Reusable [rows, width] buffers for the blocks of one call: ``take(name, rows, width)``.
 
-    A buffer is allocated at its first use (the first block is the largest) and reused by later blocks.
+    A buffer is allocated at its first use, reused by later blocks, and replaced by a larger one if a
+    block needs more rows (blocks of shared kernels vary in size).
     """
 
     def __init__(self, dtype: torch.dtype, device: torch.device):
         self.dtype, self.device, self.buffers = dtype, device, {}
 
-    def take(self, name: str, rows: int, width: int) -> Tensor:
+    def take(self, name: str, rows: int, width: int, dtype: torch.dtype | None = None,
+             zeros: bool = False) -> Tensor:
+        """[rows, width] of buffer ``name``; a new one is zero-filled if ``zeros``."""
         buf = self.buffers.get(name)
         if buf is None or buf.shape[1] != width or buf.shape[0] < rows:
-            buf = self.buffers[name] = torch.empty(rows, width, dtype=self.dtype, device=self.device)
-        return buf[:rows]
-
-    def take_long(self, name: str, rows: int) -> Tensor:
-        """A reusable [rows] long buffer (indices)."""
-        buf = self.buffers.get(name)
-        if buf is None or buf.shape[0] < rows:
-            buf = self.buffers[name] = torch.empty(rows, dtype=torch.long, device=self.device)
+            new = torch.zeros if zeros else torch.empty
+            buf = self.buffers[name] = new(rows, width, dtype=dtype or self.dtype, device=self.device)
         return buf[:rows]
 
 
@@ -243,19 +240,17 @@ class _KernelRows:
         canon = self.pairs.canon[c0:c1] - s.start * SG
         # rows of the kernel table (row 0: zeros) per edge-orientation row of the block
         self.map = torch.sub(self.pairs.rows[s.start * SG * O: s.stop * SG * O], c0 * O,
-                             out=self.ws.take_long("map", self.full)).clamp_(min=0)
-        rows = torch.empty(slots, Q * P, dtype=block.dtype, device=block.device)
+                             out=self.ws.take("map", self.full, 1, torch.long).view(-1)).clamp_(min=0)
+        # padding rows keep zeros or an earlier block's (finite) rows: their kernels are never read
+        rows = self.ws.take("canon", slots, Q * P, block.dtype, zeros=True)
         torch.index_select(block, 0, canon, out=rows[: c1 - c0])
-        rows[c1 - c0:].zero_()
         return rows.view(-1, P)
 
     def own(self, C: int) -> Tensor:
         """The kernel buffer of the evaluated rows: [num, C]."""
         if self.pairs is None:
             return self.ws.take("kernel", self.num, C)
-        table = self.ws.take("table", self.num + 1, C)
-        table[0].zero_()
-        return table[1:]
+        return self.ws.take("table", self.num + 1, C, zeros=True)[1:]  # row 0 stays zero
 
     def expand(self, kernel: Tensor) -> Tensor:
         """Evaluated rows [num, C] -> every row of the block [full, C]."""
@@ -288,6 +283,7 @@ class _Senders:
         else:
             self.rows = _padded_rows(x, ws.dtype)
             self.d_rows = torch.zeros_like(self.rows) if need_grad else None
+            self.flat_all = _flat_index(idx, x.shape[1])
 
     def block(self, s: slice) -> Tensor:
         """Senders of graphs ``s`` per slot: [n, Nd, K, O, C] (zero on invalid slots), a workspace buffer."""
@@ -298,7 +294,7 @@ class _Senders:
             out = self.ws.take("xs", n * Nd * Ns, O * C).view(n, Nd, Ns, O, C)
             return torch.mul(x, self.valid[s], out=out)
         Nd, K = self.idx.shape[1:]
-        self.flat = _flat_index(self.idx[s], Ns) + s.start * (Ns + 1)
+        self.flat = self.flat_all[s.start * Nd * K: s.stop * Nd * K]
         xs = torch.index_select(self.rows, 0, self.flat, out=self.ws.take("xs", n * Nd * K, O * C))
         return xs.view(n, Nd, K, O, C)
 
