@@ -331,7 +331,6 @@ class _SpatialBasis:
         self.w2, self.b2 = w2.to(dtype), b2.to(dtype)
         self.d_w1 = torch.zeros(self.w1.shape, dtype=w1.dtype, device=w1.device)
         self.d_w2, self.d_b2 = torch.zeros_like(w2), torch.zeros_like(b2)
-        self.filled = 0  # rows of the p buffer whose constant columns are set
 
     @record_function("basis_mlp")
     def forward(self, poly: Tensor) -> Tensor:
@@ -340,10 +339,8 @@ class _SpatialBasis:
         rows = n * (self.w1.shape[0] // H)
         buffer = ws.buffers.get("p")
         p = self.p = ws.take("p", n, self.P + 2)
-        if ws.buffers["p"] is not buffer or n > self.filled:  # a new buffer: set the constant columns
-            full = ws.buffers["p"]
-            full[:, self.P], full[:, self.P + 1] = 1.0, 0.0
-            self.filled = full.shape[0]
+        if ws.buffers["p"] is not buffer:  # a new buffer: set its constant columns once
+            ws.buffers["p"][:, self.P:] = torch.tensor([1.0, 0.0], dtype=p.dtype, device=p.device)
         p[:, : self.P].copy_(poly)
         self.h1 = torch.mm(p, self.w1.T, out=ws.take("h1", rows, H).view(n, -1)).view(rows, H)
         self.a1 = _gelu(self.h1, ws.take("a1", rows, H))
@@ -416,7 +413,8 @@ class FibreMix(Function):
         # (13 k nodes, bf16, fwd+bwd: 256 / 512 / 1024 nodes per block -> 106 / 109 / 147 ms)
         blocks = _row_blocks(B * N, O * C, torch.float32)
         size = blocks[0].stop - blocks[0].start
-        gc, xt, dxc = (kt.new_empty(*shape) for shape in ((C, size, O), (C, O, size), (C, size, O)))
+        gc, xt = kt.new_empty(C, size, O), kt.new_empty(C, O, size)
+        dxc = None if ctx.dense else torch.empty_like(gc)
         for s in blocks:
             m = s.stop - s.start
             gb = gc[:, :m].copy_(g_rows[s].permute(2, 0, 1))  # [C, m, p]
