@@ -30,8 +30,8 @@ def test_goal_heading_is_the_target_x_axis_and_steers_the_yaw_error_to_zero(task
     turned = task.qpos[:, yaw_index] - yaw
     if task_id == "rigid-sliding":
         np.testing.assert_allclose(turned, rate * task.dt, rtol=0.1, atol=1e-4)
-    else:  # insertion's force-limited yaw servo tracks within one step only roughly: the direction
-        assert np.array_equal(np.sign(turned), np.sign(rate))
+    else:  # insertion's force-limited servo has a deadbeat gain: a lag of about one physics step
+        np.testing.assert_allclose(turned / (rate * task.dt), 0.75, atol=0.05)
 
 
 @pytest.mark.parametrize("name", ["hepi", "transformer", "gnn", "empn"])

@@ -63,13 +63,23 @@ def joints_xml(joints, damping=None, armature: float = YAW_ARMATURE) -> str:
 
 
 def velocity_actuators(joints, force: float | None = None, torque: float | None = None) -> str:
-    """Velocity actuators (KV_LINEAR / KV_YAW) on the joints, optionally force-limited."""
+    """Velocity actuators (KV_LINEAR / KV_YAW) on the joints, optionally force-limited.
+
+    A limited servo's gain is capped at the deadbeat gain m / dt (OBJECT_MASS, or YAW_ARMATURE, over
+    the physics step). MuJoCo's implicit actuator damping does not act on a clamped force, so with a
+    larger gain one saturated step changes the velocity by more than the unclamped band limit / kv,
+    and the velocity cycles around the command (insertion's yaw at kv 50: 0 / -0.36 rad/s for a
+    -0.27 command, x at kv 1000: 0.2 / 0.4 m/s for 0.3).
+    """
     out = []
     for name, kind, _ in joints:
         hinge = kind == "hinge"
         limit = torque if hinge else force
-        rng = f' forcelimited="true" forcerange="{-limit} {limit}"' if limit else ""
-        out.append(f'<velocity joint="{name}" kv="{KV_YAW if hinge else KV_LINEAR}"{rng}/>')
+        kv, rng = (KV_YAW, "") if hinge else (KV_LINEAR, "")
+        if limit:
+            kv = min(kv, (YAW_ARMATURE if hinge else OBJECT_MASS) / BatchedTask.PHYSICS_DT)
+            rng = f' forcelimited="true" forcerange="{-limit} {limit}"'
+        out.append(f'<velocity joint="{name}" kv="{kv:.6g}"{rng}/>')
     return "".join(out)
 
 
