@@ -381,8 +381,9 @@ class FibreMix(Function):
         kt = (kernel.permute(2, 1, 0) / O).to(cdt).contiguous()  # [C, o, p]
         bias_c = bias.to(cdt)
         ctx.dense = cdt == torch.bfloat16
+        w = _block_diagonal(kt) if ctx.dense else None  # [O C, O C], kept for the input gradient
         if ctx.dense:
-            out = torch.addmm(bias_c.repeat(O), rows.view(B * N, O * C).to(cdt), _block_diagonal(kt))
+            out = torch.addmm(bias_c.repeat(O), rows.view(B * N, O * C).to(cdt), w)
         else:
             out = x.new_empty(B * N, O, C, dtype=cdt)
             blocks = _row_blocks(B * N, O * C, torch.float32)  # see backward
@@ -393,18 +394,18 @@ class FibreMix(Function):
                 xb = xc[:, :m].copy_(rows[s].permute(2, 0, 1))  # [C, m, o]
                 yb = torch.bmm(xb, kt, out=y[:, :m])  # [C, m, p]
                 torch.add(yb.permute(1, 2, 0), bias_c, out=out[s])
-        ctx.save_for_backward(rows, kt)
+        ctx.save_for_backward(rows, kt, w)
         ctx.shape, ctx.dtypes = x.shape, (x.dtype, kernel.dtype)
         return out.view(B, N, O, C)
 
     @staticmethod
     def backward(ctx, grad: Tensor):
-        rows, kt = ctx.saved_tensors  # [BN, o, C], [C, o, p]
+        rows, kt, w = ctx.saved_tensors  # [BN, o, C], [C, o, p], dense weight or None
         B, N, O, C = ctx.shape
         x_dtype, k_dtype = ctx.dtypes
         g_rows = grad.reshape(B * N, O, C)
         if ctx.dense:
-            d_x = torch.mm(g_rows.view(B * N, O * C).to(kt.dtype), _block_diagonal(kt).T).to(x_dtype)
+            d_x = torch.mm(g_rows.view(B * N, O * C).to(kt.dtype), w.T).to(x_dtype)
         else:
             d_x = rows.new_empty(B * N, O, C, dtype=x_dtype)
             kt_t = kt.transpose(1, 2).contiguous()  # [C, p, o]

@@ -75,7 +75,7 @@ def velocity_actuators(joints, force: float | None = None, torque: float | None 
     for name, kind, _ in joints:
         hinge = kind == "hinge"
         limit = torque if hinge else force
-        kv, rng = (KV_YAW, "") if hinge else (KV_LINEAR, "")
+        kv, rng = KV_YAW if hinge else KV_LINEAR, ""
         if limit:
             kv = min(kv, (YAW_ARMATURE if hinge else OBJECT_MASS) / BatchedTask.PHYSICS_DT)
             rng = f' forcelimited="true" forcerange="{-limit} {limit}"'
