@@ -74,9 +74,9 @@ def test_mesh_hole_nodes_are_the_nearest_particles():
 def test_cloth_graph_counts(cloth):
     obs = cloth.observe()
     B = cloth.num_envs
-    assert obs.obj.pos.shape == (B, 10, 3) and obs.obj.vec.shape == (B, 10, 5, 3)
+    assert obs.obj.pos.shape == (B, 10, 3) and obs.obj.vec.shape == (B, 10, 4, 3)  # paper features
     assert obs.act.pos.shape == (B, 4, 3) and obs.act.vec.shape == (B, 4, 2, 3)
-    assert obs.critic.pos.shape == (B, 255, 3) and obs.critic.vec.shape == (B, 255, 5, 3)
+    assert obs.critic.pos.shape == (B, 255, 3) and obs.critic.vec.shape == (B, 255, 4, 3)
     assert obs.edges == {"obj->obj": None, "act->act": None, "obj->act": None}
     assert torch.allclose(obs.act.pos, torch.from_numpy(cloth.corner_positions()).float())
     assert torch.all(obs.critic.scalar[:, :251, 0] == 1) and torch.all(obs.critic.scalar[:, 251:, 1] == 1)

@@ -66,10 +66,10 @@ def test_scripted_controller_succeeds():
 def test_force_limited_servos_settle_on_the_command_without_a_limit_cycle():
     """Deadbeat gains: with kv above m / dt a clamped step overshoots and the velocity cycles."""
     task = hepi.make("rigid-insertion", 6, seed=4)
-    obs = task.reset()
+    task.reset()
     a = torch.zeros(6, 1, 2, 3)
     a[:, 0, 0] = torch.tensor([0.3, -0.2, 0.1])  # up and sideways: no contact with the plate
-    a[:, 0, 1] = obs.act.vec[:, 0, task.spec.act_vec.index("goal_heading")] * 0.1  # a yaw command
+    a[:, 0, 1] = torch.from_numpy(task.goal_heading).float() * 0.1  # a yaw command
     for _ in range(3):
         task.step(a)
     assert np.all(np.abs(task.ctrl[:, 3]) > 0.01)

@@ -57,7 +57,8 @@ class EMPN(GaussianPolicy):
     def mean_std(self, graph: Graph) -> tuple[Tensor, Tensor]:
         """-> mean, std: [B, A, n_vec, dim] each."""
         check_graph(graph, self.spec, self.grid)
-        grid, obj, act = self.grid, masked(graph.obj), masked(graph.act)
+        unit = self.spec.length_scale  # offsets in the task's length unit
+        grid, obj, act = self.grid, masked(graph.obj, unit), masked(graph.act, unit)
         f_obj, f_act = self._embed(obj.scalar, obj.vec), self._embed(act.scalar, act.vec)
         N = f_obj.shape[1]
         # receivers: objects (from objects), actuators (from all nodes, self excluded)

@@ -79,7 +79,8 @@ class GNN(GaussianPolicy):
     def mean_std(self, graph: Graph) -> tuple[Tensor, Tensor]:
         """-> mean, std: [B, A, n_vec, dim] each."""
         check_graph(graph, self.spec, self.mean.weight)
-        dim, obj, act = self.spec.dim, masked(graph.obj), masked(graph.act)
+        unit = self.spec.length_scale  # offsets in the task's length unit
+        dim, obj, act = self.spec.dim, masked(graph.obj, unit), masked(graph.act, unit)
         h_obj, h_act = self._inputs(obj.scalar, obj.vec, "obj"), self._inputs(act.scalar, act.vec, "act")
         N = h_obj.shape[1]
         oo = make_neighbours(obj.pos, obj.mask, obj.pos, obj.mask, obj_edges(graph, self.k), 0)

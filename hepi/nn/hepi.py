@@ -64,7 +64,8 @@ class HEPi(GaussianPolicy):
     def actuator_features(self, graph: Graph) -> Tensor:
         """Final actuator features on the grid: [B, A, O, hidden]."""
         check_graph(graph, self.spec, self.grid)
-        grid, obj, act = self.grid, masked(graph.obj), masked(graph.act)
+        unit = self.spec.length_scale  # offsets in the task's length unit
+        grid, obj, act = self.grid, masked(graph.obj, unit), masked(graph.act, unit)
         f_obj = self.embed_obj(lift(obj.scalar, obj.vec, grid))
         f_act = self.embed_act(lift(act.scalar, act.vec, grid))
         if self.obj_kernel is not None:

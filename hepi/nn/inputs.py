@@ -123,11 +123,13 @@ def planar(vec: Tensor, dim: int) -> Tensor:
     return vec[..., :dim].flatten(-2)
 
 
-def masked(nodes: NodeSet) -> NodeSet:
-    """The node set with padded entries of pos, vec and scalar zeroed (garbage there cannot leak)."""
+def masked(nodes: NodeSet, length_scale: float = 1.0) -> NodeSet:
+    """The node set with padded entries of pos, vec and scalar zeroed (garbage there cannot leak),
+    positions in units of ``length_scale`` (m; TaskSpec.length_scale for networks reading offsets)."""
     m = nodes.mask
+    pos = nodes.pos if length_scale == 1.0 else nodes.pos / length_scale
     return NodeSet(
-        pos=torch.where(m[..., None], nodes.pos, 0.0),
+        pos=torch.where(m[..., None], pos, 0.0),
         vec=torch.where(m[..., None, None], nodes.vec, 0.0),
         scalar=torch.where(m[..., None], nodes.scalar, 0.0),
         mask=m,

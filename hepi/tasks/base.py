@@ -6,7 +6,8 @@ Class attributes
     NAME, HORIZON (env steps), DECIMATION (physics steps per env step), WARMUP (zero-action env
     steps after every reset), PHYSICS_DT (s), ACTION_SCALE, N_LAST (the final steps that use the
     "last" reward weights), REWARD_WEIGHTS {term: (weight, last_weight)} (negative = penalty),
-    OPTIONS {option: default}.
+    OPTIONS {option: default} (every task has ``features``: "paper" | "assisted"),
+    LENGTH_SCALE (m, the unit networks measure edge offsets in).
 Hooks
     make_spec(**options) -> TaskSpec           (classmethod; no physics)
     check_options(options) -> None              (raise ValueError on bad values)
@@ -44,6 +45,9 @@ from hepi.tasks.spec import TaskSpec
 
 QPOS_LIMIT = 1e3  # |qpos| beyond this counts as a blow-up
 QVEL_LIMIT = 1e3  # |qvel| beyond this counts as a blow-up
+# Observation feature sets: "paper" (the paper's node features, appendix B) or "assisted" (the
+# paper's plus each task's ASSISTED features, which make a task easier; docs/TASKS.md).
+FEATURE_SETS = ("paper", "assisted")
 
 
 class BatchedTask:
@@ -57,7 +61,8 @@ class BatchedTask:
     ACTION_SCALE: float = 1.0
     N_LAST: int = 2
     REWARD_WEIGHTS: dict[str, tuple[float, float]] = {}
-    OPTIONS: dict[str, Any] = {}
+    OPTIONS: dict[str, Any] = {"features": "paper"}
+    LENGTH_SCALE: float = 1.0  # m, the unit networks measure edge offsets in (TaskSpec.length_scale)
 
     def __init__(self, num_envs: int, seed: int = 0, nthread: int | None = None, **options):
         if not isinstance(num_envs, int | np.integer) or num_envs < 1:
@@ -100,6 +105,9 @@ class BatchedTask:
                 f"unknown option(s) {unknown} for task {cls.NAME!r}; valid options: {sorted(cls.OPTIONS)}"
             )
         resolved = {**cls.OPTIONS, **options}
+        if resolved["features"] not in FEATURE_SETS:
+            raise ValueError(f"features {resolved['features']!r} not valid for task {cls.NAME!r}; choose "
+                             f"from {list(FEATURE_SETS)} (paper: the paper's features; assisted: aids)")
         cls.check_options(resolved)
         return resolved
 

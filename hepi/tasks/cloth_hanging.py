@@ -174,7 +174,8 @@ class ClothHanging(BatchedTask):
         "distortion": (-1.0, -1.0),
         "action_rate": (-0.002, -0.002),
     }
-    OPTIONS: dict[str, Any] = {"hole_set": "train", "hanger_orientation": "full"}
+    OPTIONS: dict[str, Any] = {**BatchedTask.OPTIONS, "hole_set": "train", "hanger_orientation": "full"}
+    LENGTH_SCALE = 0.1  # m: the hole's size (its nodes lie within about 0.15 m; grid spacing 0.067 m)
 
     @classmethod
     def check_options(cls, options: dict[str, Any]) -> None:
@@ -187,8 +188,9 @@ class ClothHanging(BatchedTask):
 
     @classmethod
     def make_spec(cls, **options) -> TaskSpec:
-        cls.resolve_options(**options)
+        opts = cls.resolve_options(**options)
         n_particles = GRID * GRID - len(HOLE_PATTERN)
+        aid = ("hanger_axis",) if opts["features"] == "assisted" else ()
         return TaskSpec(
             name=cls.NAME,
             dim=3,
@@ -197,16 +199,17 @@ class ClothHanging(BatchedTask):
             num_obj=N_HOLE_NODES,
             num_act=4,
             num_critic=n_particles + 4,
-            obj_vec=("pos", "vel", "d_target", "d_initial", "hanger_axis"),
+            obj_vec=("pos", "vel", "d_target", "d_initial", *aid),
             obj_scalar=("type_obj", "type_act"),
             act_vec=("pos", "vel"),
             act_scalar=("type_obj", "type_act"),
-            critic_vec=("pos", "vel", "target", "initial", "hanger_axis"),
+            critic_vec=("pos", "vel", "target", "initial", *aid),
             critic_scalar=("type_obj", "type_act"),
             obj_edges="complete",
             knn_k=N_HOLE_NODES,
             horizon=cls.HORIZON,
             dt=cls.DECIMATION * cls.PHYSICS_DT,
+            length_scale=cls.LENGTH_SCALE,
         )
 
     def build_models(self) -> list[mujoco.MjModel]:
@@ -314,20 +317,22 @@ class ClothHanging(BatchedTask):
         pos = self.particle_positions()
         vel = self.particle_velocities()
         target = np.broadcast_to(self.hanger_centre()[:, None], pos.shape)
-        axis = np.broadcast_to(self.hanger_axis[:, None], pos.shape)
+        # assisted: the beam's axis on every node (the paper's nodes see it only through d_target)
+        aid = [np.broadcast_to(self.hanger_axis[:, None], pos.shape)] if self.features == "assisted" else []
         hole = self.hole_nodes[self.env_hole][..., None]
         take = lambda x: np.take_along_axis(x, hole, axis=1)  # noqa: E731
         obj_pos = take(pos)
         obj_vec = np.stack(
-            [obj_pos, take(vel), take(target) - obj_pos, take(self.initial) - obj_pos, take(axis)], axis=2
+            [obj_pos, take(vel), take(target) - obj_pos, take(self.initial) - obj_pos, *map(take, aid)],
+            axis=2,
         )
         corners = self.corner_ids[self.env_hole][..., None]
         act_pos = np.take_along_axis(pos, corners, axis=1)
         act_vec = np.stack([act_pos, np.take_along_axis(vel, corners, axis=1)], axis=2)
-        critic_vec = np.stack([pos, vel, target, self.initial, axis], axis=2)
+        critic_vec = np.stack([pos, vel, target, self.initial, *aid], axis=2)
         critic_act = np.concatenate(
             [act_vec, critic_vec[:, :4, 2:3], np.take_along_axis(self.initial, corners, 1)[:, :, None],
-             critic_vec[:, :4, 4:5]], axis=2,
+             critic_vec[:, :4, 4:]], axis=2,
         )
         f = lambda x: torch.from_numpy(np.ascontiguousarray(x)).float()  # noqa: E731
         P = self.n_particles

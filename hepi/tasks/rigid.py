@@ -202,7 +202,8 @@ class RigidTask(BatchedTask):
     """A rigid task: one shape per env, keypoint obs, target pose, R_goal / R_rot terms.
 
     Subclasses set SHAPE_SET, DIM, GRID, ACTION, OBJ_VEC / ACT_VEC / ACT_SCALAR (names after
-    the shared ones), NUM_ACT, and implement ``template(shape, slots, k)`` (the MJCF string of
+    the shared ones), ASSISTED_ACT_VEC (appended to ACT_VEC under ``features="assisted"``),
+    NUM_ACT, and implement ``template(shape, slots, k)`` (the MJCF string of
     one env), ``object_pose()``, ``node_features()`` and the
     rest of the hooks of :class:`~hepi.tasks.base.BatchedTask`.
     """
@@ -215,7 +216,9 @@ class RigidTask(BatchedTask):
     OBJ_VEC: tuple[str, ...] = ("pos", "d_target")
     ACT_VEC: tuple[str, ...] = ("pos",)
     ACT_SCALAR: tuple[str, ...] = ()
-    OPTIONS: dict[str, Any] = {"shapes": None, "resolution": "low", "knn_k": 3}
+    ASSISTED_ACT_VEC: tuple[str, ...] = ()  # actuator vectors added by features="assisted"
+    LENGTH_SCALE = 0.1  # m: the shapes' size (circumradius 0.12-0.17 m, keypoints a few cm apart)
+    OPTIONS: dict[str, Any] = {**BatchedTask.OPTIONS, "shapes": None, "resolution": "low", "knn_k": 3}
 
     # ----------------------------------------------------------------- options / spec
     @classmethod
@@ -245,7 +248,7 @@ class RigidTask(BatchedTask):
     def make_spec(cls, **options) -> TaskSpec:
         opts = cls.resolve_options(**options)
         n_obj = max(len(shapes_mod.get_shape(s).keypoints(opts["resolution"])) for s in opts["shapes"])
-        obj_vec, act_vec = cls.OBJ_VEC, cls.ACT_VEC
+        obj_vec, act_vec = cls.OBJ_VEC, cls.act_vec(opts["features"])
         return TaskSpec(
             name=cls.NAME,
             dim=cls.DIM,
@@ -264,7 +267,13 @@ class RigidTask(BatchedTask):
             knn_k=opts["knn_k"],
             horizon=cls.HORIZON,
             dt=cls.DECIMATION * cls.PHYSICS_DT,
+            length_scale=cls.LENGTH_SCALE,
         )
+
+    @classmethod
+    def act_vec(cls, features: str) -> tuple[str, ...]:
+        """The actuator's vector feature names under ``features`` ("paper" | "assisted")."""
+        return cls.ACT_VEC + (cls.ASSISTED_ACT_VEC if features == "assisted" else ())
 
     # ----------------------------------------------------------------- models
     def build_models(self):

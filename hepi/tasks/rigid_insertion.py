@@ -10,8 +10,9 @@ and the object's bottom SAMPLE_Z above the plate's top.
 
 Action [B, 1, 2, 3]: the linear velocity (m/s) and the vector v giving the yaw rate by the
 rule of :mod:`hepi.tasks.rigid_sliding` (``yaw_rule`` "heading" default, or "target").
-Actuator vector features: pos (relative to the target), vel, ang_vel, lever and goal_heading (the
-target's body x axis), as in Rigid-Sliding.
+Actuator vector features: pos (relative to the target), vel, ang_vel and lever (the paper's
+position / velocity / angular velocity, plus the heading rule's reference vector); with
+``features="assisted"`` also goal_heading (the target's body x axis), as in Rigid-Sliding.
 Success: horizontal error < 0.05 m, |z| < SUCCESS_DEPTH (at least half the thickness inside)
 and angle < 0.2 rad.
 """
@@ -53,7 +54,7 @@ class RigidInsertion(RigidSliding):
     DIM = 3
     GRID = "hemisphere"
     ACTION = (1, 2)
-    ACT_VEC = ("pos", "vel", "ang_vel", "lever", "goal_heading")
+    ACT_VEC = ("pos", "vel", "ang_vel", "lever")
     ACT_SCALAR = ()
     REWARD_WEIGHTS = {"goal": (-0.8, -4.0), "rot": (-2.0, -4.0), "z": (-0.4, -0.4)}
 
@@ -105,8 +106,8 @@ class RigidInsertion(RigidSliding):
         pos, _ = self.object_pose()
         ang = np.zeros((B, 3))
         ang[:, 2] = self.qvel[:, 3]
-        act_vec = np.stack([pos - self.goal_pos, self.qvel[:, :3], ang, self.lever(), self.goal_heading],
-                           axis=1)[:, None]
+        vectors = [pos - self.goal_pos, self.qvel[:, :3], ang, self.lever(), *self.assisted_vectors()]
+        act_vec = np.stack(vectors, axis=1)[:, None]
         return np.zeros((B, 1, 0, 3)), pos[:, None], act_vec, np.zeros((B, 1, 0))
 
     def reward_terms(self, action, prev_action):

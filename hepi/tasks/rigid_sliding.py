@@ -13,9 +13,12 @@ yaw rate is w = YAW_GAIN * (r x v_perp) / |r|^2 (z part), with the lever r chose
   "target": r = gripper position relative to the target (the reference rule, gain 20), which is
       ill-conditioned near the goal; the rate is clipped to +-YAW_RATE_LIMIT.
 
-Actuator vector features: pos (relative to the target), vel, lever, and goal_heading (the target
-pose's body x axis; our addition to the paper's type / position / velocity / angular velocity, so
-that the yaw error is an equivariant input: v2 = goal_heading gives w = gain * sin(yaw error)).
+Actuator features (``features="paper"``, the paper's type / position / velocity / angular
+velocity): vectors pos (relative to the target), vel and lever (the heading rule's reference
+vector, as r is the reference rule's), scalar yaw_rate. The target reaches the policy only through
+the object nodes' d_target vectors. ``features="assisted"`` adds goal_heading (the target pose's
+body x axis): v2 = goal_heading then gives w = gain * sin(yaw error), so a controller reading the
+actuator alone solves the task; it is an aid, not the paper's benchmark.
 """
 
 from __future__ import annotations
@@ -57,7 +60,8 @@ class RigidSliding(RigidTask):
     ACTION = (1, 2)
     NUM_ACT = 1
     N_LAST = 2
-    ACT_VEC = ("pos", "vel", "lever", "goal_heading")
+    ACT_VEC = ("pos", "vel", "lever")
+    ASSISTED_ACT_VEC = ("goal_heading",)
     ACT_SCALAR = ("yaw_rate",)
     REWARD_WEIGHTS = {
         "goal": (-0.8, -4.0),
@@ -96,6 +100,10 @@ class RigidSliding(RigidTask):
             return self.object_rotation()[:, :, 0]
         return self.object_pose()[0] - self.goal_pos
 
+    def assisted_vectors(self) -> list[np.ndarray]:
+        """The actuator's assisted vectors ([B, 3] each): [goal_heading] or none (paper features)."""
+        return [self.goal_heading] if self.features == "assisted" else []
+
     def sample_scenes(self, ids: np.ndarray, rng: np.random.Generator) -> None:
         n = len(ids)
         xy = rng.uniform(-SAMPLE_XY, SAMPLE_XY, size=(n, 2))
@@ -118,7 +126,8 @@ class RigidSliding(RigidTask):
         pos, _ = self.object_pose()
         vel = np.zeros((B, 3))
         vel[:, :2] = self.qvel[:, :2]
-        act_vec = np.stack([pos - self.goal_pos, vel, self.lever(), self.goal_heading], axis=1)[:, None]
+        vectors = [pos - self.goal_pos, vel, self.lever(), *self.assisted_vectors()]
+        act_vec = np.stack(vectors, axis=1)[:, None]
         return np.zeros((B, 1, 0, 3)), pos[:, None], act_vec, self.qvel[:, None, 2:3]
 
     def reward_terms(self, action, prev_action):

@@ -110,7 +110,9 @@ class RopeTask(BatchedTask):
     N_VERTICES: int = 40
     LENGTH: float = 5.0
     OBSTACLES: str = ""
-    OPTIONS: dict[str, Any] = {"knn_from": "reset"}
+    OPTIONS: dict[str, Any] = {**BatchedTask.OPTIONS, "knn_from": "reset"}  # no assisted features
+    # m: between the link spacing (0.125 m) and the gripper-to-link offsets (up to the rope's length)
+    LENGTH_SCALE = 0.5
 
     @classmethod
     def check_options(cls, options: dict[str, Any]) -> None:
@@ -138,6 +140,7 @@ class RopeTask(BatchedTask):
             knn_k=3,
             horizon=cls.HORIZON,
             dt=cls.DECIMATION * cls.PHYSICS_DT,
+            length_scale=cls.LENGTH_SCALE,
         )
 
     def obstacles(self) -> str:

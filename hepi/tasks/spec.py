@@ -16,6 +16,10 @@ class TaskSpec:
     *_vec / *_scalar: names of the vector / scalar features of each node set, in order.
     num_obj / num_act / num_critic: node counts after padding.
     obj_edges: "knn" or "complete"; knn_k the default k of the task.
+    length_scale: the unit (m) every network measures edge offsets in: positions are divided by it
+        before the geometry (a uniform scale, so every equivariance holds). It is the size of the
+        task's local geometry (node spacing, object size), so that the polynomial basis sees offsets
+        of order one at initialization rather than a few hundredths.
     """
 
     name: str
@@ -35,3 +39,4 @@ class TaskSpec:
     knn_k: int = 3
     horizon: int = 100
     dt: float = 0.04
+    length_scale: float = 1.0

@@ -1,12 +1,9 @@
-# Rigid-Insertion-Two-Agents on a 2-core CPU: one shape (plus), 32 envs x 100 steps.
+# Rigid-Insertion-Two-Agents on a 2-core CPU: all eight insertion shapes, 32 envs x 100 steps.
 # Same sizes as the tuned rigid-sliding preset.
-task:
-  options:
-    shapes: [plus]
 num_envs: 32
 rollout_steps: 100
-total_frames: 2000000
-max_minutes: 30
+total_frames: 4000000
+max_minutes: 90
 minibatch_size: 128
 epochs: 2
 lr_actor: 1.0e-3

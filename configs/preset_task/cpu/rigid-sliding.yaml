@@ -1,12 +1,9 @@
-# Rigid-Sliding on a 2-core CPU: one shape (plus), 32 envs x 100 steps = 3200 frames per batch,
-# many small minibatch steps (the paper does 500 per batch), a 30-minute wall-clock budget.
-task:
-  options:
-    shapes: [plus]
+# Rigid-Sliding on a 2-core CPU: all ten shapes, 32 envs x 100 steps = 3200 frames per batch,
+# many small minibatch steps (the paper does 500 per batch), a 60-minute wall-clock budget.
 num_envs: 32
 rollout_steps: 100
 total_frames: 2000000
-max_minutes: 30
+max_minutes: 60
 minibatch_size: 128
 epochs: 2
 lr_actor: 1.0e-3
