@@ -138,11 +138,13 @@ def test_cloth_sample_space_and_determinism():
     assert np.allclose(np.linalg.norm(axis, axis=1), 1.0)
     assert axis[:, 2].min() >= -np.sin(np.pi / 4) - 1e-9  # roll >= -pi/4: at most a quarter below
     assert axis[:, 2].max() > 0.5 and (axis[:, 1] < 0).any()  # yaw over [-pi, pi]
-    # the cloth starts flat in the x-z plane, pitched about its normal, centred at the origin
-    pos = a.particle_positions()
-    assert np.allclose(pos[..., 1], 0.0, atol=1e-3)
-    assert np.allclose(pos.mean(1), 0.0, atol=0.02)
-    c = a.corner_positions()
+    # the whole scene is turned about the beam's centre: in the beam's frame the cloth is flat in the
+    # x-z plane, pitched about its normal, centred at the origin
+    r = ch.euler_to_matrix(*a.hanger_euler.T)  # [B, 3, 3]
+    local = np.einsum("bji,bpj->bpi", r, a.particle_positions() - h[:, None]) + h[:, None]
+    assert np.allclose(local[..., 1], 0.0, atol=1e-3)
+    assert np.allclose(local.mean(1), 0.0, atol=0.02)
+    c = np.einsum("bji,bpj->bpi", r, a.corner_positions() - h[:, None])
     pitch = np.arctan2(-(c[:, 1, 2] - c[:, 0, 2]), c[:, 1, 0] - c[:, 0, 0])
     assert np.abs(pitch).max() > 2.5  # pitch over [-pi, pi]
     act = torch.from_numpy(np.random.default_rng(0).uniform(-1, 1, (32, 4, 1, 3))).float()
@@ -164,8 +166,11 @@ def test_hanger_orientation_options():
             assert np.allclose(task.hanger_axis, [0.0, 1.0, 0.0]) and np.all(roll == 0) and np.all(pitch == 0)
             continue
         assert np.abs(yaw).max() > 0.6 * yaw_max
-        assert np.all((roll >= ch.ROLL_RANGE[0]) & (roll <= ch.ROLL_RANGE[1]))
-        assert np.all((pitch >= ch.PITCH_RANGE[0]) & (pitch <= ch.PITCH_RANGE[1]))
+        if option == "full":
+            assert np.all((roll >= ch.ROLL_RANGE[0]) & (roll <= ch.ROLL_RANGE[1]))
+            assert np.all((pitch >= ch.PITCH_RANGE[0]) & (pitch <= ch.PITCH_RANGE[1]))
+        else:  # the paper's yaw-only spaces
+            assert np.all(roll == 0) and np.all(pitch == 0)
         ref = Rotation.from_euler("ZYX", np.stack([yaw, pitch, roll], -1)).apply([0.0, 1.0, 0.0])
         assert np.allclose(task.hanger_axis, ref)
         quat = task.mocap_quat[:, 0]  # the drawn beam follows the sampled axis
@@ -186,3 +191,25 @@ def test_cloth_holds_together_under_full_actions():
         task.step(torch.from_numpy(action).float())
         assert np.abs(task.edge_strain()).max() < 0.05
     assert task.total_instabilities == 0
+
+
+def reset_invariants(option: str, n: int = 300) -> tuple[np.ndarray, np.ndarray]:
+    task = hepi.make("cloth-hanging", num_envs=n, seed=5, nthread=1, hanger_orientation=option)
+    task.reset()
+    dist = np.linalg.norm(task.hole_centre() - task.hanger_centre(), axis=-1)
+    return dist, task.alignment()
+
+
+def test_orientation_is_a_symmetry_of_the_reset():
+    """Whole-scene rotation: under "full" and "fixed" the scene invariants (hole-to-beam distance,
+    |hole normal . beam axis|) have one distribution (two-sample Kolmogorov-Smirnov test)."""
+    from scipy.stats import ks_2samp
+
+    full, fixed = reset_invariants("full"), reset_invariants("fixed")
+    for a, b in zip(full, fixed, strict=True):  # rounded: rotated floats differ in the last bits
+        assert ks_2samp(np.round(a, 6), np.round(b, 6)).pvalue > 0.01
+    assert full[1].min() > 0.99  # the cloth faces the beam in every scene
+    # the beam does turn: its axis is not +y in the full space
+    task = hepi.make("cloth-hanging", num_envs=50, seed=5, nthread=1)
+    task.reset()
+    assert np.abs(task.hanger_axis[:, 1]).min() < 0.5

@@ -46,8 +46,8 @@ def test_eval_on_unseen_shapes_and_with_noise(run_dir, tmp_path):
     assert base["task_options"]["shapes"] == ["plus"] and base["num_episodes"] == 3
     unseen = _eval(run_dir, tmp_path, "--option", "shapes=[star]")
     assert unseen["task_options"]["shapes"] == ["star"] and unseen["return_mean"] != base["return_mean"]
-    noisy = _eval(run_dir, tmp_path, "--noise-std", "0.5")
-    assert noisy["noise_std"] == 0.5 and noisy["return_mean"] != base["return_mean"]
+    noisy = _eval(run_dir, tmp_path, "--noise", "pos=0.05", "vel=0.1")
+    assert noisy["noise"] == {"pos": 0.05, "vel": 0.1} and noisy["return_mean"] != base["return_mean"]
     assert _eval(run_dir, tmp_path)["return_mean"] == base["return_mean"]  # fixed scenes
 
 

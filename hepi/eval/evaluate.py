@@ -1,13 +1,13 @@
 """Evaluation on fixed scenes with the policy's mean action, and ``hepi eval <run dir>``.
 
     hepi eval runs/<run> [--checkpoint best|last] [--num-envs N] [--seed S] [--out eval.json]
-                         [--option shapes=[star,heart]] [--option resolution=high] [--noise-std 0.05]
+                         [--option shapes=[star,heart]] [--option resolution=high] [--noise pos=0.01 vel=0.05]
 
 writes ``eval.json`` into the run directory: return_mean, return_std, success_rate,
 num_episodes, the mean return of every reward term, and what was evaluated. ``--option`` changes
 a task option for the evaluation only (generalization to unseen shapes or cloth holes,
-high-resolution objects); ``--noise-std`` adds Gaussian noise to the normalized vector inputs
-(robustness).
+high-resolution objects); ``--noise`` adds the paper's observation noise (Gaussian, on positions
+and velocities before normalization and before the kNN edges; :mod:`hepi.eval.noise`), for robustness.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import yaml
 from torch import nn
 
 import hepi
+from hepi.eval.noise import add_observation_noise, parse_noise
 from hepi.rl.normalize import VecNormalizer
 
 EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
@@ -28,10 +29,10 @@ EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
 
 @torch.no_grad()
 def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str = "cpu",
-                 noise_std: float = 0.0, seed: int = 0) -> dict[str, float]:
+                 noise: dict[str, float] | None = None, seed: int = 0) -> dict[str, float]:
     """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
-    the policy's mean on frozen normalization statistics (with Gaussian noise of ``noise_std``
-    on the normalized vector inputs when it is > 0, drawn from ``seed``).
+    the policy's mean on frozen normalization statistics; ``noise`` {"pos": std (m), "vel": std
+    (m/s)} is the observation noise of :func:`hepi.eval.noise.add_observation_noise`, drawn from ``seed``.
 
     Returns return_mean, return_std (undiscounted, over envs), success_rate (at the episode's
     last step), num_episodes, and term/<name>: each raw (unweighted) reward term summed over the
@@ -45,8 +46,10 @@ def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str
     terms: dict[str, torch.Tensor] = {}
     info = {}
     generator = torch.Generator().manual_seed(seed)
+    pos_std, vel_std = (noise or {}).get("pos", 0.0), (noise or {}).get("vel", 0.0)
     for _ in range(task.spec.horizon):
-        mean, _ = policy.mean_std(normalizer(obs, noise_std=noise_std, generator=generator).to(device))
+        noisy = add_observation_noise(obs, task.spec, pos_std, vel_std, generator)
+        mean, _ = policy.mean_std(normalizer(noisy).to(device))
         obs, reward, done, info = task.step(mean.float().cpu())
         ret += reward.double()
         for k, v in info["reward_terms"].items():
@@ -76,9 +79,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="output file (default <run dir>/eval.json)")
     parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                         help="task option for this evaluation (YAML value), e.g. shapes=[star,heart]")
-    parser.add_argument("--noise-std", type=float, default=0.0,
-                        help="Gaussian noise on the normalized vector inputs (robustness)")
+    parser.add_argument("--noise", nargs="+", default=[], metavar="KEY=STD",
+                        help="observation noise before normalization: pos=STD (m) and/or vel=STD (m/s)")
     args = parser.parse_args(argv)
+    try:
+        noise = parse_noise(args.noise)
+    except ValueError as exc:
+        parser.error(str(exc))
     overrides = {}
     for item in args.option:
         key, sep, value = item.partition("=")
@@ -97,8 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         task = hepi.make(cfg["task"]["id"], num_envs, seed=seed, **options)
     except ValueError as exc:
         parser.error(str(exc))
-    result = run_episodes(task, trainer.policy, trainer.normalizer, str(trainer.device), args.noise_std, seed)
-    result.update({"task_options": options, "noise_std": args.noise_std})
+    result = run_episodes(task, trainer.policy, trainer.normalizer, str(trainer.device), noise, seed)
+    result.update({"task_options": options, "noise": noise})
     result.update({"checkpoint": str(ckpt), "frames": trainer.frames, "iteration": trainer.iteration,
                    "task": cfg["task"]["id"], "model": cfg["model"]["name"], "algo": cfg["algo"]["name"],
                    "seed": cfg["seed"], "eval_seed": seed})

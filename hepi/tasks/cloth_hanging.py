@@ -10,11 +10,14 @@ equal blocks (as the rigid tasks spread their shapes). The cloth is a MuJoCo
 integrated implicitly by the discrete integrator), no gravity (the grippers carry it), viscous
 drag on the vertices, no self-collision. Each corner vertex has a force-limited velocity actuator
 per axis.
-Sample: cloth pitch (rotation about its normal, y) in [-pi, pi]; hanger centre (x, HANGER_Y, z)
-with (x, z) in [-0.5, 0.5]^2; its axis = Rz(yaw) Ry(pitch) Rx(roll) [0, 1, 0] with (roll, pitch,
-yaw) in [-pi/4, pi/2] x [-pi/2, pi/2] x [-yaw_max, yaw_max]; option ``hanger_orientation``:
-"full" (yaw_max = pi), "half" (pi/2), "quarter" (pi/4), "eighth" (pi/8) or "fixed" (roll = yaw
-= 0, the axis along +y).
+Sample (appendix F and the reference's reset): the canonical scene is the cloth flat in the x-z
+plane, pitched about its normal (y) by an angle in [-pi, pi], and the hanger centre c = (x,
+HANGER_Y, z) with (x, z) in [-0.5, 0.5]^2, its axis +y. The sampled rotation R = Rz(yaw) Ry(pitch)
+Rx(roll) then turns the whole scene about c (cloth and grippers with the beam), so the axis is
+R [0, 1, 0] and the orientation is a symmetry of the task, not a harder task. Option
+``hanger_orientation``, the paper's sample spaces: "full" ((roll, pitch, yaw) in [-pi/4, pi/2] x
+[-pi/2, pi/2] x [-pi, pi]), the yaw-only "half" (yaw in [-pi/2, pi/2]), "quarter" (pi/4), "eighth"
+(pi/8), and "fixed" (no rotation, the axis along +y).
 Reward: -0.8 R_hole_hanger - 0.2 V_points - 1.0 D_distortion - 0.002 A, last 2 steps
 -4.0 R_hole_hanger (times dt); R_hole_hanger = |c_hole - c_hanger| + 0.1 (1 - |n_hole . axis|).
 Success: |c_hole - c_hanger| < SUCCESS_DIST and |n_hole . axis| > SUCCESS_ALIGN.
@@ -283,23 +286,24 @@ class ClothHanging(BatchedTask):
     def sample_scenes(self, ids: np.ndarray, rng: np.random.Generator) -> None:
         n = ids.size
         pitch = rng.uniform(-np.pi, np.pi, n)
-        rot = euler_to_matrix(np.zeros(n), pitch, np.zeros(n))
         rest = self.rest[self.env_hole[ids]]
-        pts = np.einsum("bij,bpj->bpi", rot, rest)
+        xz = rng.uniform(-HANGER_XZ_RANGE, HANGER_XZ_RANGE, (n, 2))
+        centre = np.stack([xz[:, 0], np.full(n, HANGER_Y), xz[:, 1]], -1)
+        yaw_max = YAW_MAX[self.hanger_orientation]
+        full = self.hanger_orientation == "full"
+        roll = rng.uniform(*ROLL_RANGE, n) if full else np.zeros(n)
+        h_pitch = rng.uniform(*PITCH_RANGE, n) if full else np.zeros(n)
+        yaw = rng.uniform(-yaw_max, yaw_max, n)
+        r_h = euler_to_matrix(roll, h_pitch, yaw)
+        canonical = np.einsum("bij,bpj->bpi", euler_to_matrix(np.zeros(n), pitch, np.zeros(n)), rest)
+        pts = centre[:, None] + np.einsum("bij,bpj->bpi", r_h, canonical - centre[:, None])
         self.initial[ids] = pts
         q = self.qpos[ids]
         q[:] = (pts - rest).reshape(n, -1)
         self.qpos[ids] = q
         self.qvel[ids] = 0.0
-        xz = rng.uniform(-HANGER_XZ_RANGE, HANGER_XZ_RANGE, (n, 2))
-        yaw_max = YAW_MAX[self.hanger_orientation]
-        fixed = self.hanger_orientation == "fixed"
-        roll = np.zeros(n) if fixed else rng.uniform(*ROLL_RANGE, n)
-        h_pitch = np.zeros(n) if fixed else rng.uniform(*PITCH_RANGE, n)
-        yaw = rng.uniform(-yaw_max, yaw_max, n)
-        r_h = euler_to_matrix(roll, h_pitch, yaw)
         mp = self.mocap_pos[ids]
-        mp[:, 0] = np.stack([xz[:, 0], np.full(n, HANGER_Y), xz[:, 1]], -1)
+        mp[:, 0] = centre
         self.mocap_pos[ids] = mp
         mq = self.mocap_quat[ids]
         mq[:, 0] = matrix_to_quat(r_h)

@@ -121,7 +121,7 @@ class RopeTask(BatchedTask):
 
     @classmethod
     def make_spec(cls, **options) -> TaskSpec:
-        cls.resolve_options(**options)
+        opts = cls.resolve_options(**options)
         return TaskSpec(
             name=cls.NAME,
             dim=2,
@@ -136,7 +136,7 @@ class RopeTask(BatchedTask):
             act_scalar=("type_obj", "type_act"),
             critic_vec=("pos", "vel", "d_target"),
             critic_scalar=("type_obj", "type_act"),
-            obj_edges="knn",
+            obj_edges="knn" if opts["knn_from"] == "current" else "fixed",  # fixed: the reset's kNN
             knn_k=3,
             horizon=cls.HORIZON,
             dt=cls.DECIMATION * cls.PHYSICS_DT,

@@ -15,7 +15,8 @@ class TaskSpec:
     action_shape: (A, n_vec, dim) - per actuator, n_vec output vectors of size dim.
     *_vec / *_scalar: names of the vector / scalar features of each node set, in order.
     num_obj / num_act / num_critic: node counts after padding.
-    obj_edges: "knn" or "complete"; knn_k the default k of the task.
+    obj_edges: "knn" (kNN of the current positions), "fixed" (indices given by the task, e.g. the
+        rope's chain from its reset shape) or "complete"; knn_k the default k of the task.
     length_scale: the unit (m) every network measures edge offsets in: positions are divided by it
         before the geometry (a uniform scale, so every equivariance holds). It is the size of the
         task's local geometry (node spacing, object size), so that the polynomial basis sees offsets
