@@ -11,7 +11,7 @@ from hepi.rl import train_cli
 
 TINY = ["preset=cpu", "num_envs=2", "rollout_steps=100", "epochs=1", "minibatch_size=100",
         "model=gnn", "model.options.hidden=8", "critic.hidden=8", "eval.every=0", "eval.num_envs=2",
-        "tensorboard=false", "total_frames=200"]
+        "tensorboard=false", "total_frames=200", "+task.options.shapes=[plus]"]
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +44,7 @@ def _eval(run_dir, tmp_path, *extra):
 def test_eval_on_unseen_shapes_and_with_noise(run_dir, tmp_path):
     base = _eval(run_dir, tmp_path)
     assert base["task_options"]["shapes"] == ["plus"] and base["num_episodes"] == 3
+    assert base["task_options"]["features"] == "paper"  # every result says which features it used
     unseen = _eval(run_dir, tmp_path, "--option", "shapes=[star]")
     assert unseen["task_options"]["shapes"] == ["star"] and unseen["return_mean"] != base["return_mean"]
     noisy = _eval(run_dir, tmp_path, "--noise", "pos=0.05", "vel=0.1")

@@ -105,7 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     result = run_episodes(task, trainer.policy, trainer.normalizer, str(trainer.device), noise, seed)
-    result.update({"task_options": options, "noise": noise})
+    resolved = {k: list(v) if isinstance(v, tuple) else v for k, v in task.options.items()}
+    result.update({"task_options": resolved, "noise": noise})
     result.update({"checkpoint": str(ckpt), "frames": trainer.frames, "iteration": trainer.iteration,
                    "task": cfg["task"]["id"], "model": cfg["model"]["name"], "algo": cfg["algo"]["name"],
                    "seed": cfg["seed"], "eval_seed": seed})
