@@ -28,6 +28,28 @@ def load(path: str | Path) -> dict[str, Any]:
     return torch.load(path, map_location="cpu", weights_only=True)
 
 
+def to_tensors(tree: Any) -> Any:
+    """``tree`` (dicts, lists, tuples) with its numpy arrays as torch tensors (weights_only-safe)."""
+    if isinstance(tree, np.ndarray):
+        return torch.from_numpy(np.ascontiguousarray(tree))
+    if isinstance(tree, dict):
+        return {k: to_tensors(v) for k, v in tree.items()}
+    if isinstance(tree, list | tuple):
+        return type(tree)(to_tensors(v) for v in tree)
+    return tree
+
+
+def to_arrays(tree: Any) -> Any:
+    """The inverse of :func:`to_tensors`: tensors back to numpy arrays."""
+    if isinstance(tree, torch.Tensor):
+        return tree.numpy()
+    if isinstance(tree, dict):
+        return {k: to_arrays(v) for k, v in tree.items()}
+    if isinstance(tree, list | tuple):
+        return type(tree)(to_arrays(v) for v in tree)
+    return tree
+
+
 def global_rng_state() -> dict[str, Any]:
     """The states of Python's, numpy's legacy and torch's global RNGs, as safe types."""
     kind, keys, pos, has_gauss, gauss = np.random.get_state()

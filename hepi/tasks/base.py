@@ -7,7 +7,8 @@ Class attributes
     steps after every reset), PHYSICS_DT (s), ACTION_SCALE, N_LAST (the final steps that use the
     "last" reward weights), REWARD_WEIGHTS {term: (weight, last_weight)} (negative = penalty),
     OPTIONS {option: default} (every task has ``features``: "paper" | "assisted"),
-    LENGTH_SCALE (m, the unit networks measure edge offsets in).
+    LENGTH_SCALE (m, the unit networks measure edge offsets in), SCENE_STATE (names of the per-env
+    array attributes that sample_scenes writes besides the physics state, e.g. the target).
 Hooks
     make_spec(**options) -> TaskSpec           (classmethod; no physics)
     check_options(options) -> None              (raise ValueError on bad values)
@@ -20,6 +21,8 @@ Hooks
     observe() -> Graph                          the observation of all envs (current state)
     reward_terms(action, prev_action) -> {term: [B] float64}, raw (unweighted, >= 0)
     success() -> [B] bool
+    restore_scene()                             after set_state: rebuild what derives from the
+                                                SCENE_STATE arrays (caches, target keypoints)
 
 Step semantics: reward = dt * sum_k w_k term_k with dt = DECIMATION * PHYSICS_DT and the
 "last" weights on the final N_LAST steps of the episode. All envs share one episode clock;
@@ -28,10 +31,16 @@ then the warm-up), so the returned obs is the first obs of the new episodes. ``r
 re-seeds the RNG, so it gives the same scenes every time. An env whose physics blows up
 (MuJoCo warning, non-finite or huge qpos/qvel) is reset to a new scene in place, keeps the
 shared clock, and is counted in ``info["instabilities"]`` and ``self.total_instabilities``.
+
+Scenes: ``get_state()`` returns every env's physics state (MuJoCo's mjSTATE_INTEGRATION row, solver
+warm start included), the scene arrays, the episode clock, the previous action and the RNG state;
+``set_state(state)`` restores it, so the following observations and rewards equal the saved run's
+bit for bit (a user's own scenes, exact resume of training).
 """
 
 from __future__ import annotations
 
+import copy
 import os
 from typing import Any
 
@@ -63,6 +72,7 @@ class BatchedTask:
     REWARD_WEIGHTS: dict[str, tuple[float, float]] = {}
     OPTIONS: dict[str, Any] = {"features": "paper"}
     LENGTH_SCALE: float = 1.0  # m, the unit networks measure edge offsets in (TaskSpec.length_scale)
+    SCENE_STATE: tuple[str, ...] = ()  # per-env array attributes sampled with the scene
 
     def __init__(self, num_envs: int, seed: int = 0, nthread: int | None = None, **options):
         if not isinstance(num_envs, int | np.integer) or num_envs < 1:
@@ -141,6 +151,9 @@ class BatchedTask:
     def success(self) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def restore_scene(self) -> None:
+        """Rebuild what derives from the SCENE_STATE arrays after ``set_state`` (override)."""
+
     # ----------------------------------------------------------------- public API
     def reset(self) -> Graph:
         """Reset every env to scenes drawn from a freshly seeded RNG; returns the first obs."""
@@ -186,6 +199,57 @@ class BatchedTask:
         obs = self.observe()
         done = torch.full((self.num_envs,), done_flag, dtype=torch.bool)
         return obs, torch.from_numpy(reward.astype(np.float32)), done, info
+
+    def get_state(self) -> dict[str, Any]:
+        """The state of every env: a dict of copies (numpy arrays [num_envs, ...] and counters).
+
+        Keys: task, num_envs, options (what the state fits), physics [B, nstate] (MuJoCo's
+        integration state), scene {name: [B, ...]} (SCENE_STATE), prev_action, episode_step,
+        total_instabilities, rng (the scene sampler's bit-generator state).
+        """
+        return copy.deepcopy({
+            "task": self.NAME,
+            "num_envs": self.num_envs,
+            "options": dict(self.options),
+            "physics": np.array(self.batch.state),
+            "scene": {name: np.array(getattr(self, name)) for name in self.SCENE_STATE},
+            "prev_action": self._prev_action,
+            "episode_step": self.episode_step,
+            "total_instabilities": self.total_instabilities,
+            "rng": self._rng.bit_generator.state,
+        })
+
+    def set_state(self, state: dict[str, Any]) -> Graph:
+        """Restore a :meth:`get_state` of this task with the same num_envs and options; returns
+        the observation. Raises ValueError naming the mismatch for a state of another task."""
+        if not isinstance(state, dict) or "physics" not in state:
+            raise ValueError("set_state expects a dict from task.get_state()")
+        if state.get("task") != self.NAME:
+            raise ValueError(f"set_state: the state is of task {state.get('task')!r}, "
+                             f"this task is {self.NAME!r}")
+        if state.get("num_envs") != self.num_envs:
+            raise ValueError(f"set_state: the state holds {state.get('num_envs')} envs, this task has "
+                             f"{self.num_envs}; make the task with num_envs={state.get('num_envs')}")
+        differ = sorted(k for k in self.options if _differs(state["options"].get(k), self.options[k]))
+        if differ:
+            raise ValueError(f"set_state: the state was made with other task options {differ}: "
+                             f"{ {k: state['options'].get(k) for k in differ} }; make the task with them")
+        physics = np.asarray(state["physics"], dtype=np.float64)
+        if physics.shape != self.batch.state.shape:
+            raise ValueError(f"set_state: physics state shape {physics.shape}, "
+                             f"expected {self.batch.state.shape}")
+        self.batch.state[:] = physics
+        for name in self.SCENE_STATE:
+            getattr(self, name)[...] = state["scene"][name]
+        self._prev_action = np.array(state["prev_action"], dtype=np.float64)
+        self.episode_step = int(state["episode_step"])
+        self.total_instabilities = int(state["total_instabilities"])
+        self._rng = np.random.default_rng()
+        self._rng.bit_generator.state = copy.deepcopy(state["rng"])
+        self.restore_scene()
+        self.batch.forward(self.all_ids)  # derived quantities (site and vertex positions) of the state
+        self._warnings = self._warning_counts()
+        return self.observe()
 
     # ----------------------------------------------------------------- internals
     def _reset_envs(self, ids: np.ndarray) -> None:
@@ -243,3 +307,9 @@ class BatchedTask:
         out = np.zeros((*act.shape[:-1], 3))
         out[..., :2] = act
         return out
+
+
+def _differs(a: Any, b: Any) -> bool:
+    """Whether two option values differ (lists and tuples compare by their items)."""
+    norm = lambda v: tuple(v) if isinstance(v, list | tuple) else v  # noqa: E731
+    return norm(a) != norm(b)

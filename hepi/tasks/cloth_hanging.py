@@ -178,6 +178,7 @@ class ClothHanging(BatchedTask):
         "action_rate": (-0.002, -0.002),
     }
     OPTIONS: dict[str, Any] = {**BatchedTask.OPTIONS, "hole_set": "train", "hanger_orientation": "full"}
+    SCENE_STATE = ("initial", "hanger_axis", "hanger_euler")  # the beam's pose is a mocap body
     LENGTH_SCALE = 0.1  # m: the hole's size (its nodes lie within about 0.15 m; grid spacing 0.067 m)
 
     @classmethod

@@ -217,6 +217,7 @@ class RigidTask(BatchedTask):
     ACT_VEC: tuple[str, ...] = ("pos",)
     ACT_SCALAR: tuple[str, ...] = ()
     ASSISTED_ACT_VEC: tuple[str, ...] = ()  # actuator vectors added by features="assisted"
+    SCENE_STATE = ("goal_pos", "goal_quat")
     LENGTH_SCALE = 0.1  # m: the shapes' size (circumradius 0.12-0.17 m, keypoints a few cm apart)
     OPTIONS: dict[str, Any] = {**BatchedTask.OPTIONS, "shapes": None, "resolution": "low", "knn_k": 3}
 
@@ -345,6 +346,10 @@ class RigidTask(BatchedTask):
         goal_kp = rigid_transform(self._kp_body[ids], self.goal_pos[ids], self.goal_quat[ids])
         self._kp_goal_m[ids] = m * goal_kp
         self._goal_m[ids] = m * self.goal_pos[ids, None].astype(np.float32)
+
+    def restore_scene(self) -> None:
+        self.set_goal(self.all_ids, self.goal_pos.copy(), self.goal_quat.copy())
+        self._pose_cache = self._error_cache = None
 
     # ----------------------------------------------------------------- state
     def pose_from_qpos(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - abstract

@@ -57,6 +57,8 @@ class RopeClosing(RopeTask):
         "action_rate": (-0.001, -0.001),
     }
 
+    SCENE_STATE = ("cylinder_yaw",)  # the cylinder's pose is a mocap body (physics state)
+
     def setup(self) -> None:
         super().setup()
         self.cylinder_yaw = np.zeros(self.num_envs)

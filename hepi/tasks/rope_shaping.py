@@ -68,6 +68,12 @@ class RopeShaping(RopeTask):
         self.W = w_target(N_VERTICES, LENGTH)  # [N, 2] (m), the target before its yaw
         return target_xml(self.W)
 
+    SCENE_STATE = ("target_yaw",)
+
+    def restore_scene(self) -> None:
+        self._target[:] = np.einsum("bij,nj->bni", rotation_2d(self.target_yaw), self.W)
+        self._target_descriptor[:] = shape_descriptor(self._target)
+
     def setup(self) -> None:
         super().setup()
         self.target_yaw = np.zeros(self.num_envs)
