@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from hepi.eval.stats import iqm, stratified_bootstrap_ci
+from hepi.eval.stats import bootstrap_band, iqm, stratified_bootstrap_ci
 
 
 @pytest.mark.parametrize("n", [4, 7, 10, 33])
@@ -39,3 +39,14 @@ def test_ci_shrinks_with_more_runs_and_bad_shape():
     assert many[2] - many[1] < few[2] - few[1]
     with pytest.raises(ValueError, match="runs, tasks"):
         stratified_bootstrap_ci(np.zeros((2, 2, 2)))
+
+
+def test_bootstrap_band_is_the_per_point_ci_and_brackets_the_iqm():
+    rng = np.random.default_rng(3)
+    curves = rng.normal(size=(7, 5)).cumsum(1)  # 7 seeds, 5 evaluation points
+    low, high = bootstrap_band(curves, reps=500, seed=4)
+    for j in range(curves.shape[1]):  # a second formula: the one-task CI of each point's scores
+        value, lo, hi = stratified_bootstrap_ci(curves[:, j], reps=500, seed=4)
+        assert np.isclose(low[j], lo) and np.isclose(high[j], hi) and lo <= value <= hi
+    with pytest.raises(ValueError, match="seeds, points"):
+        bootstrap_band(np.zeros(3))

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from hepi.eval.stats import iqm, stratified_bootstrap_ci
+from hepi.eval.stats import bootstrap_band, iqm, stratified_bootstrap_ci
 from hepi.rl.logger import read_log
 
 METRICS = {"return": "return_mean", "success": "success_rate"}
@@ -88,8 +88,8 @@ def _markdown(summary: dict) -> str:
 
 
 def plot_curves(runs: list[dict], out: Path, x: str = "frames") -> list[Path]:
-    """One figure per task and metric: IQM over seeds (and the min-max band) against frames or
-    against the run's wall-clock minutes (``x="time"``: training and evaluation)."""
+    """One figure per task and metric: IQM over seeds with its 95% bootstrap band (seeds resampled)
+    against frames or against the run's wall-clock minutes (``x="time"``: training and evaluation)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -111,7 +111,7 @@ def plot_curves(runs: list[dict], out: Path, x: str = "frames") -> list[Path]:
                 ys = np.stack([c[:n, 1] for c in curves])  # [seeds, points]
                 ax.plot(frames, iqm(ys, axis=0), label=f"{label} ({len(curves)} seeds)")
                 if len(curves) > 1:
-                    ax.fill_between(frames, ys.min(0), ys.max(0), alpha=0.2)
+                    ax.fill_between(frames, *bootstrap_band(ys), alpha=0.2)
             ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
             ax.set_ylabel(f"evaluation {m}")
             ax.set_title(task)

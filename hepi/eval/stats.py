@@ -44,3 +44,19 @@ def stratified_bootstrap_ci(scores: np.ndarray, reps: int = 2000, confidence: fl
     alpha = 100 * (1 - confidence) / 2
     low, high = np.percentile(values, [alpha, 100 - alpha])
     return float(iqm(x)), float(low), float(high)
+
+
+def bootstrap_band(curves: np.ndarray, reps: int = 2000, confidence: float = 0.95,
+                   seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Pointwise 95% bootstrap band of the IQM of learning curves [seeds, points] -> (low, high)
+    [points] each: every replicate resamples the seeds with replacement (the same draws as
+    :func:`stratified_bootstrap_ci` on one point's scores)."""
+    x = np.asarray(curves, dtype=np.float64)
+    if x.ndim != 2 or x.shape[0] == 0:
+        raise ValueError(f"curves must be [seeds, points] with at least one seed; got shape {x.shape}")
+    seeds = x.shape[0]
+    idx = np.random.default_rng(seed).integers(0, seeds, size=(reps, seeds))
+    values = iqm(x[idx], axis=1)  # [reps, points]
+    alpha = 100 * (1 - confidence) / 2
+    low, high = np.percentile(values, [alpha, 100 - alpha], axis=0)
+    return low, high
