@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+from importlib.metadata import PackageNotFoundError, version
 
 # subcommand -> ("module:function", one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -18,17 +19,29 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+def _version() -> str:
+    """The installed package's version (from its metadata)."""
+    try:
+        return version("hepi")
+    except PackageNotFoundError:
+        return "unknown (hepi is not installed: pip install -e .)"
+
+
 def _usage() -> str:
-    lines = ["usage: hepi <command> [args]", "", "commands:"]
+    lines = ["usage: hepi [--version] <command> [args]", "", "commands:"]
     lines += [f"  {name:<8} {help_}" for name, (_, help_) in COMMANDS.items()]
     lines += ["", "Run `hepi <command> --help` for the options of a command."]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``hepi <command> [args]`` (argv: the arguments after ``hepi``); the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage())
+        return 0
+    if argv[0] in ("-V", "--version"):
+        print(f"hepi {_version()}")
         return 0
     name, rest = argv[0], argv[1:]
     if name not in COMMANDS:

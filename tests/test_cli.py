@@ -1,6 +1,25 @@
-"""The `hepi` command: dispatch, help, and clear errors for unknown commands and benchmarks."""
+"""The `hepi` command: dispatch, help, version, clear errors for unknown commands, benchmarks and
+missing run directories, and what a new user sees of `hepi train` (help, budget on resume, log,
+progress bar, Ctrl-C) and `hepi render`; the packaging of the configs."""
+
+import shlex
+import shutil
+import tomllib
+from importlib.metadata import version
+from pathlib import Path
+
+import pytest
+import setuptools
 
 from hepi import bench, cli
+from hepi.rl import checkpoint, train_cli
+from hepi.rl.logger import read_log
+from hepi.rl.trainer import Trainer, _Progress
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["preset=cpu", "num_envs=2", "rollout_steps=100", "epochs=1", "minibatch_size=100", "model=gnn",
+        "model.options.hidden=8", "critic.hidden=8", "eval.every=0", "eval.num_envs=2", "tensorboard=false",
+        "total_frames=200", "max_minutes=0.001"]
 
 
 def test_help_lists_every_command(capsys):
@@ -26,3 +45,124 @@ def test_bench_lists_and_rejects(capsys):
 def test_every_benchmark_script_exists():
     for script, _ in bench.BENCHMARKS.values():
         assert (bench.BENCHMARKS_DIR / script).is_file(), script
+
+
+def test_version_comes_from_the_package_metadata(capsys):
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out == f"hepi {version('hepi')}\n"
+
+
+@pytest.mark.parametrize("command", [["eval", "{missing}"],
+                                     ["render", "--run", "{missing}", "--out", "x.mp4"]])
+def test_missing_run_dir_is_one_line_naming_it(command, tmp_path, capsys):
+    missing = tmp_path / "nope"
+    assert cli.main([a.format(missing=missing) for a in command]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert str(missing) in captured.err and "best.pt" in captured.err
+
+
+def test_train_help_lists_the_choices_not_internal_groups(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        train_cli.main(["--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    assert "preset_task" not in out and "preset_model" not in out
+    for choice in ("task=", "rigid-sliding", "model=", "hepi-attention", "algo=", "trpl", "preset=", "cpu"):
+        assert choice in out
+    assert "max_minutes=N means N more minutes" in out and "total_frames: " in out
+
+
+@pytest.mark.parametrize("flags, bad", [([], ["num_envs=0"]), ([], ["task.id=nope"]),
+                                        (["-m"], ["seed=0,1", "num_envs=0"])])
+def test_config_error_leaves_no_run_dir(flags, bad, tmp_path, capsys):
+    assert train_cli.main([*flags, *TINY, *bad, f"runs_root={tmp_path}"]) == 2
+    assert list(tmp_path.iterdir()) == []  # no run dir, nor a sweep dir of failed runs only
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 + len(flags) and all(ln.startswith("hepi train: ") for ln in lines)
+
+
+def test_resume_of_a_missing_run_creates_nothing(tmp_path, capsys):
+    assert train_cli.main([f"resume={tmp_path / 'nope'}"]) == 2
+    assert not (tmp_path / "nope").exists()
+    assert "no run there" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    """A one-iteration run of `hepi train` (200 frames, a budget of 0.001 min)."""
+    root = tmp_path_factory.mktemp("runs")
+    assert train_cli.main([*TINY, f"runs_root={root}"]) == 0
+    (run_dir,) = root.iterdir()
+    return run_dir
+
+
+def test_train_log_records_config_run_dir_and_result(trained):
+    log = (trained / "train_cli.log").read_text()
+    assert "task=rigid-sliding model=gnn algo=trpl seed=0" in log
+    assert f"run directory: {trained}" in log and "done: " in log and "eval/success_rate=" in log
+
+
+def test_resume_max_minutes_means_more_minutes_from_now(trained, tmp_path, capsys):
+    run_dir = shutil.copytree(trained, tmp_path / "run")
+    assert train_cli.main([f"resume={run_dir}", "total_frames=1000"]) == 0
+    assert "budget max_minutes=0.001 was spent" in capsys.readouterr().out
+    assert [r["frames"] for r in read_log(run_dir)] == [200]
+    spent = checkpoint.load(run_dir / "last.pt")["counters"]["wall"] / 60
+    more = spent / 2  # less than the earlier run took: counted from the start, nothing would be left
+    assert train_cli.main([f"resume={run_dir}", "total_frames=1000", f"max_minutes={more:.6f}"]) == 0
+    assert "more minutes" in capsys.readouterr().out
+    frames = [r["frames"] for r in read_log(run_dir)]
+    assert frames[0] == 200 and len(frames) > 1
+
+
+def test_ctrl_c_prints_the_resume_command_on_its_own_line(trained, tmp_path, monkeypatch, capsys):
+    class Interrupted(Trainer):
+        def _iteration(self):
+            raise KeyboardInterrupt
+
+    monkeypatch.setenv("COLUMNS", "40")  # a narrow terminal that rich would wrap the command in
+    monkeypatch.setenv("FORCE_COLOR", "1")
+    run_dir = tmp_path / ("a-long-run-directory-name-" * 3)
+    trainer = Interrupted.from_checkpoint(trained / "last.pt", run_dir=run_dir,
+                                          overrides={"total_frames": 1000, "max_minutes": None})
+    with pytest.raises(KeyboardInterrupt):
+        trainer.train()
+    assert f"hepi train resume={shlex.quote(str(run_dir))}" in capsys.readouterr().out.splitlines()
+    assert (run_dir / "last.pt").is_file()
+
+
+def test_progress_bar_shows_eval_success_at_80_columns(monkeypatch, capsys):
+    monkeypatch.setenv("COLUMNS", "80")
+    monkeypatch.setenv("FORCE_COLOR", "1")
+    bar = _Progress(True, total=2_000_000, done=0)
+    bar.update(1_203_200, {"train/return_mean": -12.34, "train/success_rate": 0.5,
+                           "eval/return_mean": -10.56, "eval/success_rate": 0.8})
+    bar.update(1_206_400, {"train/return_mean": -12.01})  # no evaluation this iteration: still shown
+    bar.close()
+    last = capsys.readouterr().out.split("\r")[-1]
+    assert "eval succ 80%" in last and "1.21M/2.00M" in last
+
+
+def test_render_shows_progress(tmp_path, capsys):
+    from hepi.eval import render
+
+    out = tmp_path / "x.mp4"
+    assert render.main(["--task", "rigid-sliding", "--policy", "random", "--num-envs", "1", "--width", "32",
+                        "--height", "24", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "render" in printed and "100/100" in printed and out.is_file()
+
+
+def test_configs_ship_with_the_package():
+    """pyproject lists every subpackage of hepi and maps configs/ to the package data hepi/_configs."""
+    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
+    listed = set(tool["setuptools"]["packages"])
+    assert listed == {*setuptools.find_packages(str(ROOT), include=["hepi*"]), "hepi._configs"}
+    assert (ROOT / tool["setuptools"]["package-dir"]["hepi._configs"] / "config.yaml").is_file()
+    assert train_cli.CONFIG_DIR.is_dir() and (train_cli.CONFIG_DIR / "config.yaml").is_file()
+
+
+def test_pytest_addopts_do_not_double_quiet():
+    ini = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]
+    assert "-q" not in ini.get("addopts", "").split()

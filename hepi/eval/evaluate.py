@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import torch
@@ -82,6 +83,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--noise", nargs="+", default=[], metavar="KEY=STD",
                         help="observation noise before normalization: pos=STD (m) and/or vel=STD (m/s)")
     args = parser.parse_args(argv)
+    wanted = [f"{name}.pt" for name in dict.fromkeys((args.checkpoint, "last"))]
+    if not any((args.run_dir / name).is_file() for name in wanted):
+        problem = "does not exist" if not args.run_dir.exists() else f"holds no {' or '.join(wanted)}"
+        print(f"hepi eval: {args.run_dir} {problem}; give a run directory written by hepi train "
+              f"(it holds best.pt and last.pt)", file=sys.stderr)
+        return 2
     try:
         noise = parse_noise(args.noise)
     except ValueError as exc:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -67,12 +68,16 @@ def render_rollout(
     num_render: int = 4,
     width: int = 320,
     height: int = 240,
+    progress: bool = False,
 ) -> list[np.ndarray]:
-    """Roll ``policy`` out for ``episodes`` episodes and render the first ``num_render`` envs.
+    """Roll ``policy`` out for ``episodes`` episodes and render the first ``num_render`` envs
+    (with a progress bar over the env steps if ``progress``).
 
     Returns one uint8 frame [rows * height, cols * width, 3] per state: the first obs and the
     state after every env step but an episode's last (whose state the auto-reset replaces).
     """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
     _use_egl()
     num_render = min(num_render, task.num_envs)
     models = [task.batch.get_model(i) for i in range(num_render)]
@@ -91,12 +96,17 @@ def render_rollout(
 
     obs = task.reset()
     frames = [snapshot()]
+    bar = Progress(TextColumn("[bold]render"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
+                   TimeRemainingColumn(), disable=not progress)
     try:
-        for _ in range(episodes):
-            for step in range(task.HORIZON):
-                obs, _, _, _ = task.step(policy(obs))
-                if step < task.HORIZON - 1:  # the last step's obs is already the next episode's
-                    frames.append(snapshot())
+        with bar:
+            job = bar.add_task("", total=episodes * task.HORIZON)
+            for _ in range(episodes):
+                for step in range(task.HORIZON):
+                    obs, _, _, _ = task.step(policy(obs))
+                    if step < task.HORIZON - 1:  # the last step's obs is already the next episode's
+                        frames.append(snapshot())
+                    bar.advance(job)
     finally:
         for r in renderers:
             r.close()
@@ -123,8 +133,12 @@ def trained_policy(run_dir: Path, checkpoint: str = "best"):
     from hepi.rl.trainer import Trainer
 
     path = run_dir / f"{checkpoint}.pt"
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"{run_dir} does not exist; give a run directory written by hepi train "
+                                f"(it holds best.pt and last.pt)")
     if not path.is_file():
-        raise FileNotFoundError(f"{path} not found; a run directory holds best.pt and last.pt")
+        raise FileNotFoundError(f"{path} not found; a run directory written by hepi train holds best.pt "
+                                f"and last.pt")
     trainer = Trainer.from_checkpoint(path, progress=False)
     trainer.policy.eval()
 
@@ -137,6 +151,7 @@ def trained_policy(run_dir: Path, checkpoint: str = "best"):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``hepi render``: roll out a scripted, random or trained policy and write the video; exit code."""
     parser = argparse.ArgumentParser(prog="hepi render", description="render task rollouts to MP4")
     parser.add_argument("--task", help=f"one of {', '.join(hepi.list_tasks())} (not with --run)")
     parser.add_argument("--policy", default="scripted", choices=POLICIES)
@@ -153,7 +168,11 @@ def main(argv: list[str] | None = None) -> int:
     import imageio.v2 as imageio
 
     if args.run is not None:
-        task_cfg, policy = trained_policy(args.run, args.checkpoint)
+        try:
+            task_cfg, policy = trained_policy(args.run, args.checkpoint)
+        except FileNotFoundError as exc:
+            print(f"hepi render: {exc}", file=sys.stderr)
+            return 2
         task = hepi.make(task_cfg["id"], num_envs=args.num_envs, seed=args.seed,
                          **dict(task_cfg.get("options") or {}))
     elif args.task is None:
@@ -161,7 +180,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         task = hepi.make(args.task, num_envs=args.num_envs, seed=args.seed)
         policy = make_policy(task, args.policy, args.seed)
-    frames = render_rollout(task, policy, args.episodes, args.num_envs, args.width, args.height)
+    frames = render_rollout(task, policy, args.episodes, args.num_envs, args.width, args.height,
+                            progress=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fps = round(1.0 / task.dt)
     if args.out.suffix == ".gif":

@@ -4,22 +4,53 @@
     hepi train preset=cpu seed=3 num_envs=64 algo.cov_bound=0.0025     # any key
     hepi train -m preset=cpu seed=0,1,2                                # a sweep over seeds
     hepi train resume=runs/<run dir> [total_frames=...]                # continue a run exactly
+    hepi train resume=runs/<run dir> max_minutes=10                    # ... for 10 more minutes
 
-Configs live in ``configs/`` at the repository root (config.yaml and the groups task/, model/,
-algo/, preset/, preset_task/). Runs go to runs/<task>-<model>-<algo>-<seed>-<timestamp>/.
+The configs (config.yaml and the groups task/, model/, algo/, preset/) are ``configs/`` at the
+repository root, installed as ``hepi/_configs``. Runs go to runs/<task>-<model>-<algo>-<seed>-<timestamp>/,
+with Hydra's files (.hydra/) and this command's log (train_cli.log: the config, the run
+directory and the result).
 """
 
 from __future__ import annotations
 
+import logging
+import shlex
+import shutil
 import sys
+import textwrap
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig, OmegaConf
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
-GROUPS = ("task", "model", "algo", "preset")
+if TYPE_CHECKING:
+    from hepi.rl.trainer import Trainer
+
+
+def _config_dir() -> Path:
+    """The installed package's configs (hepi/_configs), else the source tree's (configs/)."""
+    packaged = Path(__file__).resolve().parents[1] / "_configs"
+    return packaged if packaged.is_dir() else Path(__file__).resolve().parents[2] / "configs"
+
+
+CONFIG_DIR = _config_dir()
+GROUPS = ("task", "model", "algo", "preset")  # the config groups a user picks; the others are internal
+HYDRA_FILES = {".hydra", "train_cli.log"}  # what Hydra writes into a run directory before the run starts
 _STAMP = datetime.now().strftime("%Y%m%d-%H%M%S")
+_log = logging.getLogger("hepi.train")
+_log.addHandler(logging.NullHandler())  # no handler of Hydra's (a removed run dir): no second print
+
+# train_cli.log only (the console shows the same lines as plain prints)
+_JOB_LOGGING = {
+    "version": 1,
+    "formatters": {"simple": {"format": "[%(asctime)s][%(levelname)s] %(message)s"}},
+    "handlers": {"file": {"class": "logging.FileHandler", "formatter": "simple",
+                          "filename": "${hydra.runtime.output_dir}/${hydra.job.name}.log"}},
+    "root": {"level": "INFO", "handlers": ["file"]},
+    "disable_existing_loggers": False,
+}
 
 
 def _run_dir(resume, root, task, model, algo, seed) -> str:
@@ -30,6 +61,31 @@ def _run_dir(resume, root, task, model, algo, seed) -> str:
 
 if not OmegaConf.has_resolver("hepi_run_dir"):
     OmegaConf.register_new_resolver("hepi_run_dir", _run_dir)
+
+
+def _help_template() -> str:
+    """``hepi train --help``: the usage, the choices of the user-facing groups, the composed config."""
+    choices = [textwrap.fill(", ".join(sorted(p.stem for p in (CONFIG_DIR / g).glob("*.yaml"))), 80,
+                             initial_indent=f"  {g + '=':<9}", subsequent_indent=" " * 11,
+                             break_on_hyphens=False) for g in GROUPS]
+    return "\n".join([
+        "usage: hepi train [-m] [key=value ...]   (Hydra overrides)", "",
+        __doc__.split("\n\n")[1], "",
+        "choices:", *choices, "",
+        "wall-clock budget and resume:",
+        "  max_minutes=N    stop after N minutes of training + evaluation (null: no budget)",
+        "  resume=RUN_DIR   continue RUN_DIR exactly; only plain keys can change (total_frames=...);",
+        "                   with resume=, max_minutes=N means N more minutes from now", "",
+        "config, with the overrides given (override any key, e.g. seed=3 algo.cov_bound=0.0025):", "",
+        "$CONFIG",
+        "Hydra's own options: hepi train --hydra-help", "",
+    ])
+
+
+def _say(message: str, error: bool = False) -> None:
+    """Print ``message`` (to stderr if ``error``) and write it to the run's train_cli.log."""
+    print(message, file=sys.stderr if error else sys.stdout, flush=True)
+    (_log.error if error else _log.info)(message)
 
 
 def _resume_overrides(overrides: list[str]) -> dict:
@@ -43,50 +99,141 @@ def _resume_overrides(overrides: list[str]) -> dict:
     return OmegaConf.to_container(OmegaConf.from_dotlist(kept))
 
 
+def _resume(cfg: DictConfig, overrides: list[str], progress: bool) -> Trainer:
+    """The trainer of the run ``cfg.resume``; max_minutes=N among ``overrides`` means N more minutes."""
+    from hepi.rl.trainer import Trainer
+
+    extra = _resume_overrides(overrides)
+    trainer = Trainer.from_checkpoint(Path(cfg.resume) / "last.pt", run_dir=cfg.resume, overrides=extra,
+                                      progress=progress)
+    spent = trainer.wall / 60
+    _say(f"resuming {cfg.resume} at iteration {trainer.iteration} ({trainer.frames} frames, "
+         f"{spent:.1f} min of wall-clock so far)")
+    more = extra.get("max_minutes")
+    if more is not None:
+        if isinstance(more, bool) or not isinstance(more, int | float) or more <= 0:
+            raise ValueError(f"max_minutes must be a positive number of minutes (or null: no budget); "
+                             f"got {more!r}")
+        trainer.cfg["max_minutes"] = spent + more  # the config's budget counts all invocations
+        _say(f"budget: {more:g} more minutes (max_minutes={spent + more:.4g} in total)")
+    return trainer
+
+
+def _nothing_to_train(trainer: Trainer) -> str | None:
+    """Why a resumed run has nothing left to train, with what to pass; None if it has."""
+    cfg = trainer.cfg
+    if trainer.frames >= cfg["total_frames"]:
+        return (f"nothing to train: {trainer.run_dir} has reached total_frames={cfg['total_frames']}; "
+                f"pass a larger total_frames=... to train longer")
+    budget = cfg.get("max_minutes")
+    if budget and trainer.wall / 60 >= budget:
+        return (f"nothing to train: the budget max_minutes={budget:g} was spent by the earlier run "
+                f"({trainer.wall / 60:.1f} min); pass max_minutes=N to train N more minutes")
+    return None
+
+
+def _discard(run_dir: Path, hydra_files: set[str] = HYDRA_FILES) -> None:
+    """Remove ``run_dir`` if it holds only what Hydra wrote before the run (a config error)."""
+    run_dir = run_dir.resolve()
+    if not run_dir.is_dir() or not {p.name for p in run_dir.iterdir()} <= hydra_files:
+        return
+    root = logging.getLogger()
+    for handler in list(root.handlers):  # Hydra's log file of this run
+        if isinstance(handler, logging.FileHandler) and Path(handler.baseFilename).parent == run_dir:
+            handler.close()
+            root.removeHandler(handler)
+    shutil.rmtree(run_dir)
+
+
 def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bool = True) -> int:
     """Train (or resume) one run described by the composed ``cfg`` in ``run_dir``; exit code."""
     from hepi.rl.trainer import Trainer, TrainingDiverged
 
+    run_dir = Path(run_dir)
+    _log.info("hepi train %s", " ".join(shlex.quote(o) for o in overrides))
     try:
         if cfg.resume:
-            last = Path(cfg.resume) / "last.pt"
-            trainer = Trainer.from_checkpoint(last, run_dir=cfg.resume,
-                                              overrides=_resume_overrides(overrides), progress=progress)
-            print(f"resuming {cfg.resume} at iteration {trainer.iteration} ({trainer.frames} frames)")
+            trainer = _resume(cfg, overrides, progress)
         else:
-            container = OmegaConf.to_container(cfg, resolve=True)
-            trainer = Trainer(container, run_dir=run_dir, progress=progress)
-        print(f"run directory: {trainer.run_dir}")
+            trainer = Trainer(OmegaConf.to_container(cfg, resolve=True), run_dir=run_dir, progress=progress)
+    except (ValueError, FileNotFoundError) as exc:
+        if not cfg.resume:
+            _discard(run_dir)
+        _say(f"hepi train: {exc}", error=True)
+        return 2
+    c = trainer.cfg
+    _log.info("task=%s model=%s algo=%s seed=%s num_envs=%s total_frames=%s max_minutes=%s "
+              "(the full config: %s)", c["task"]["id"], c["model"]["name"], c["algo"]["name"], c["seed"],
+              c["num_envs"], c["total_frames"], c["max_minutes"], trainer.run_dir / "config.yaml")
+    idle = _nothing_to_train(trainer)
+    if idle:
+        _say(idle)
+        return 0
+    _say(f"run directory: {trainer.run_dir}")
+    try:
         scalars = trainer.train()
     except (ValueError, FileNotFoundError) as exc:
-        print(f"hepi train: {exc}", file=sys.stderr)
+        _say(f"hepi train: {exc}", error=True)
         return 2
     except TrainingDiverged as exc:
-        print(f"hepi train: stopped: {exc}; the last good checkpoint is kept in {run_dir}", file=sys.stderr)
+        _say(f"hepi train: stopped: {exc}; the last good checkpoint is kept in {trainer.run_dir}", error=True)
         return 3
     except KeyboardInterrupt:
+        _log.info("interrupted; continue with: hepi train resume=%s", shlex.quote(str(trainer.run_dir)))
         return 130
     summary = {k: v for k, v in scalars.items() if k.startswith("eval/") or k == "train/return_mean"}
-    print("done:", ", ".join(f"{k}={v:.4g}" for k, v in summary.items()))
+    _say("done: " + ", ".join(f"{k}={v:.4g}" for k, v in summary.items()))
     return 0
+
+
+def _missing_resume(argv: list[str]) -> str | None:
+    """The error of a resume=DIR that holds no last.pt (checked before Hydra creates anything)."""
+    if "-m" in argv or "--multirun" in argv:
+        return None
+    for arg in argv:
+        key, _, value = arg.partition("=")
+        if key.lstrip("+~") == "resume" and value not in ("", "null", "None"):
+            if not (Path(value) / "last.pt").is_file():
+                return (f"hepi train: resume={value}: no run there (a run directory holds last.pt, "
+                        f"written by hepi train)")
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hepi train``; argv are Hydra arguments (overrides, -m, --help, ...)."""
     import hydra
+    from hydra.core.config_store import ConfigStore
     from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
 
+    argv = list(sys.argv[1:] if argv is None else argv)
+    error = _missing_resume(argv)
+    if error:
+        print(error, file=sys.stderr)
+        return 2
+    store = ConfigStore.instance()
+    store.store(group="hydra/help", name="hepi", node={"app_name": "hepi train", "header": "", "footer": "",
+                                                       "template": _help_template()})
+    store.store(group="hydra/job_logging", name="hepi", node=_JOB_LOGGING)
+    # the primary config: configs/config.yaml with this help and log (command-line overrides win)
+    store.store(name="hepi_train", node={"defaults": ["config", {"override hydra/help": "hepi"},
+                                                      {"override hydra/job_logging": "hepi"}, "_self_"]})
     codes: list[int] = []
+    sweeps: set[Path] = set()
 
-    @hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base="1.3")
+    @hydra.main(config_path=str(CONFIG_DIR), config_name="hepi_train", version_base="1.3")
     def _task(cfg: DictConfig) -> None:
         hc = HydraConfig.get()
+        if hc.mode == RunMode.MULTIRUN:
+            sweeps.add(Path(hc.sweep.dir))
         codes.append(run(cfg, hc.runtime.output_dir, list(hc.overrides.task)))
 
     saved = sys.argv
-    sys.argv = ["hepi train", *(sys.argv[1:] if argv is None else argv)]
+    sys.argv = ["hepi train", *argv]
     try:
         _task()
     finally:
         sys.argv = saved
+    for sweep in sweeps:  # a sweep whose every run had a config error
+        _discard(sweep, {"multirun.yaml"})
     return max(codes, default=0)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import inspect
 import math
+import shlex
 import time
 from pathlib import Path
 from typing import Any
@@ -107,7 +108,6 @@ class Trainer:
         self.iteration, self.frames, self.elapsed, self.wall = 0, 0, 0.0, 0.0
         self.best_success, self.best_return = -math.inf, -math.inf
         self._eval_task = None
-        self._task_rng_before_reset: dict | None = None
         self.obs: Graph = self.task.reset()
         self._snapshot: dict | None = None
 
@@ -122,7 +122,7 @@ class Trainer:
         done_returns, successes, term_means, instabilities = [], [], {}, 0
         noise = cfg["normalizer"]["noise_std"]
         obs = self.obs
-        for t in range(cfg["rollout_steps"]):
+        for _ in range(cfg["rollout_steps"]):
             self.normalizer.update(obs)
             nobs = self.normalizer(obs, noise_std=noise, generator=self.generator).to(self.device)
             mean, std = self.policy.mean_std(nobs)
@@ -130,8 +130,6 @@ class Trainer:
             eps = torch.randn(mean.shape, generator=self.generator).to(self.device)
             action = mean + std * eps
             var = std**2
-            if t == cfg["rollout_steps"] - 1:
-                self._task_rng_before_reset = copy.deepcopy(task._rng.bit_generator.state)
             obs, reward, done, info = task.step(action.float().cpu())
             logp = log_prob(flat(mean), flat(var), flat(action))
             roll.add(nobs, action, logp, mean, var, value, reward.to(self.device), done.to(self.device))
@@ -241,8 +239,8 @@ class Trainer:
             "counters": {"iteration": self.iteration, "frames": self.frames, "elapsed": self.elapsed,
                          "wall": self.wall, "best_return": self.best_return,
                          "best_success": self.best_success},
-            "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state(),
-                    "task_before_reset": self._task_rng_before_reset},
+            "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state()},
+            "task": checkpoint.to_tensors(self.task.get_state()),
         })
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -259,14 +257,7 @@ class Trainer:
         self.best_success = c["best_success"]
         checkpoint.set_global_rng_state(state["rng"]["global"])
         self.generator.set_state(state["rng"]["sampler"])
-        rng = state["rng"]["task_before_reset"]
-        self._task_rng_before_reset = rng
-        if rng is not None:  # replay the automatic reset that ended the last iteration
-            task = self.task
-            task._rng.bit_generator.state = rng
-            task._reset_envs(task.all_ids)
-            task.episode_step = 0
-            self.obs = task.observe()
+        self.obs = self.task.set_state(checkpoint.to_arrays(state["task"]))  # the scenes in progress
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, run_dir: str | Path | None = None,
@@ -315,9 +306,10 @@ class Trainer:
                 bar.update(self.frames, scalars)
         except KeyboardInterrupt:
             self.save("last", self._snapshot)
+            bar.close()  # print below the bar, on the real stdout: the command must not wrap
             print(f"\ninterrupted: saved {self.run_dir / 'last.pt'} "
-                  f"(iteration {self._snapshot['counters']['iteration']}); "
-                  f"continue with: hepi train resume={self.run_dir}")
+                  f"(iteration {self._snapshot['counters']['iteration']}); continue with:\n"
+                  f"hepi train resume={shlex.quote(str(self.run_dir))}", flush=True)
             raise
         finally:
             bar.close()
@@ -355,26 +347,53 @@ class Trainer:
         return scalars
 
 
+def _count(n: int) -> str:
+    """A short frame count: 950, 3.2k, 100.0k, 1.20M."""
+    if n < 1000:
+        return str(n)
+    return f"{n / 1e3:.1f}k" if n < 1_000_000 else f"{n / 1e6:.2f}M"
+
+
+def _describe(scalars: dict[str, float]) -> str:
+    """The progress bar's text, the evaluation first: "eval succ 80% ret -8.12 | train ret -9.34"."""
+    parts = []
+    if "eval/success_rate" in scalars:
+        parts.append(f"eval succ {scalars['eval/success_rate']:.0%} ret {scalars['eval/return_mean']:.3g}")
+    if "train/return_mean" in scalars:
+        parts.append(f"train ret {scalars['train/return_mean']:.3g}")
+    return " | ".join(parts)
+
+
 class _Progress:
-    """A rich progress bar over frames (or nothing)."""
+    """A rich progress bar over frames (or nothing), compact enough for 80 columns."""
 
     def __init__(self, enabled: bool, total: int, done: int) -> None:
         self.bar = None
+        self.total = total
+        self.latest: dict[str, float] = {}  # the last value of each scalar: evaluations are periodic
         if enabled:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+            from rich.table import Column
 
-            self.bar = Progress(TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(),
-                                TimeElapsedColumn(), TextColumn("{task.description}"))
+            text = TextColumn("{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis"))
+            frames = TextColumn("{task.fields[frames]}")
+            self.bar = Progress(TextColumn("[bold]train"), BarColumn(bar_width=12), frames,
+                                TimeElapsedColumn(), text)
             self.bar.start()
-            self.id = self.bar.add_task("", total=total, completed=done)
+            self.id = self.bar.add_task("", total=total, completed=done, frames=self._frames(done))
+
+    def _frames(self, done: int) -> str:
+        return f"{_count(done)}/{_count(self.total)}"
 
     def update(self, frames: int, scalars: dict[str, float]) -> None:
         if self.bar is None:
             return
-        keys = ("train/return_mean", "train/success_rate", "eval/return_mean", "eval/success_rate")
-        parts = [f"{k.split('/')[0][0]}:{k.split('/')[-1]}={scalars[k]:.3g}" for k in keys if k in scalars]
-        self.bar.update(self.id, completed=frames, description=" ".join(parts))
+        self.latest.update(scalars)
+        self.bar.update(self.id, completed=frames, frames=self._frames(frames),
+                        description=_describe(self.latest))
 
     def close(self) -> None:
+        """Stop the bar (again: a no-op)."""
         if self.bar is not None:
             self.bar.stop()
+            self.bar = None
