@@ -70,15 +70,16 @@ def actuator_only_success(task, vector: str) -> float:
 
 
 @pytest.mark.parametrize("task_id", ["rigid-sliding", "rigid-insertion"])
-def test_no_actuator_only_controller_solves_the_default_task(task_id):
-    task = hepi.make(task_id, 40, seed=3)
+@pytest.mark.parametrize("rule", ["along", "heading"])
+def test_no_actuator_only_controller_solves_the_default_task(task_id, rule):
+    task = hepi.make(task_id, 200, seed=3, yaw_rule=rule)  # chance level is about 6%
     for vector in task.spec.act_vec:
         assert actuator_only_success(task, vector) <= 0.15, vector
 
 
 def test_the_aid_does_solve_sliding_from_the_actuator_alone():
     """The control: with goal_heading on the actuator the same controller succeeds."""
-    task = hepi.make("rigid-sliding", 40, seed=3, features="assisted")
+    task = hepi.make("rigid-sliding", 40, seed=3, features="assisted", yaw_rule="heading")
     assert actuator_only_success(task, "goal_heading") >= 0.9
 
 

@@ -12,7 +12,7 @@ from hepi.tasks.rigid_sliding import YAW_GAINS
 
 @pytest.mark.parametrize(("task_id", "yaw_index"), [("rigid-sliding", 2), ("rigid-insertion", 3)])
 def test_goal_heading_is_the_target_x_axis_and_steers_the_yaw_error_to_zero(task_id, yaw_index):
-    task = hepi.make(task_id, 6, seed=4, features="assisted")
+    task = hepi.make(task_id, 6, seed=4, features="assisted", yaw_rule="heading")
     obs = task.reset()
     names = task.spec.act_vec
     goal_yaw = Rotation.from_quat(task.goal_quat, scalar_first=True).as_euler("xyz")[:, 2]

@@ -108,19 +108,21 @@ def test_plus_x_command_moves_plus_x():
     np.testing.assert_allclose(moved[:, 1:], 0.0, atol=1e-9)
 
 
-@pytest.mark.parametrize("rule", ["heading", "target"])
+@pytest.mark.parametrize("rule", ["along", "heading", "target"])
 def test_yaw_rule_turns_the_right_way(rule):
     task = hepi.make("rigid-sliding", 2, seed=0, yaw_rule=rule)
     task.reset()
     before = task.qpos[:, 2].copy()
     lever = task.lever()
-    # v = z x r (counter-clockwise about the lever's origin) must turn the object counter-clockwise
-    v2 = np.stack([-lever[:, 1], lever[:, 0]], 1) * 0.05 / np.linalg.norm(lever, axis=1, keepdims=True)
+    # "along": v = r turns counter-clockwise; the others: v = z x r (counter-clockwise about the
+    # lever's origin) must turn the object counter-clockwise
+    v2 = lever[:, :2] if rule == "along" else np.stack([-lever[:, 1], lever[:, 0]], 1)
+    v2 = v2 * 0.05 / np.linalg.norm(lever, axis=1, keepdims=True)
     a = torch.zeros(2, 1, 2, 2)
     a[:, 0, 1] = torch.from_numpy(v2).float()
     task.step(a)
     turned = task.qpos[:, 2] - before
-    gain = {"heading": 4.0, "target": 20.0}[rule]
+    gain = {"along": 4.0, "heading": 4.0, "target": 20.0}[rule]
     expected = gain * 0.05 / np.linalg.norm(lever[:, :2], axis=1) * task.dt
     assert np.all(turned > 0)
     np.testing.assert_allclose(turned, expected, rtol=0.1)
@@ -130,10 +132,11 @@ def test_yaw_rule_turns_the_right_way(rule):
 
 def test_scripted_controller_succeeds():
     assert success_rate(hepi.make("rigid-sliding", 40, seed=3)) >= 0.9
-    assert success_rate(hepi.make("rigid-sliding", 40, seed=3, yaw_rule="target")) >= 0.9
+    for rule in ("heading", "target"):
+        assert success_rate(hepi.make("rigid-sliding", 40, seed=3, yaw_rule=rule)) >= 0.9
 
 
-@pytest.mark.parametrize("rule", ["heading", "target"])
+@pytest.mark.parametrize("rule", ["along", "heading", "target"])
 def test_scene_rotation_rotates_observations_and_keeps_rewards(rule):
     """SE(2) equivariance of the task: the scene turned by phi about the target (the origin)
     and actions turned alike give turned observations and the same rewards (the per-component

@@ -9,7 +9,7 @@ Gravity is off (the gripper carries the object). Start: x, y uniform in [-1, 1],
 and the object's bottom SAMPLE_Z above the plate's top.
 
 Action [B, 1, 2, 3]: the linear velocity (m/s) and the vector v giving the yaw rate by the
-rule of :mod:`hepi.tasks.rigid_sliding` (``yaw_rule`` "heading" default, or "target").
+rule of :mod:`hepi.tasks.rigid_sliding` (``yaw_rule`` "along" default, "heading" or "target").
 Actuator vector features: pos (relative to the target), vel, ang_vel and lever (the paper's
 position / velocity / angular velocity, plus the heading rule's reference vector); with
 ``features="assisted"`` also goal_heading (the target's body x axis), as in Rigid-Sliding.
@@ -32,7 +32,7 @@ from hepi.tasks.rigid import (
     velocity_actuators,
     yaw_quat,
 )
-from hepi.tasks.rigid_sliding import YAW_GAINS, RigidSliding, yaw_rate
+from hepi.tasks.rigid_sliding import RigidSliding, yaw_rate
 from hepi.tasks.shapes import INSERTION_SHAPES
 
 SAMPLE_XY = 1.0  # m, start x, y uniform in [-SAMPLE_XY, SAMPLE_XY]
@@ -98,7 +98,7 @@ class RigidInsertion(RigidSliding):
 
     def apply_action(self, action: np.ndarray) -> None:
         self.ctrl[:, :3] = action[:, 0, 0]
-        self.ctrl[:, 3] = yaw_rate(action[:, 0, 1], self.lever(), YAW_GAINS[self.yaw_rule])
+        self.ctrl[:, 3] = yaw_rate(action[:, 0, 1], self.lever(), self.yaw_rule)
 
     # ----------------------------------------------------------------- obs / reward
     def node_features(self):

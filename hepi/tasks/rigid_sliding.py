@@ -5,13 +5,18 @@ hinge yaw), each driven by a velocity actuator, so the commanded planar velocity
 are tracked within a few physics steps (the yaw hinge carries a rotor inertia so every shape
 responds alike). No contacts. Target: the env origin with a random yaw.
 
-Action [B, 1, 2, 2]: the first vector is the linear velocity (m/s); from the second, v, the
-yaw rate is w = YAW_GAIN * (r x v_perp) / |r|^2 (z part), with the lever r chosen by
-``yaw_rule``:
-  "heading" (default): r = the object's heading (its body x axis, a unit vector, also an act
-      vector feature "lever"): well conditioned everywhere and SE(2)-equivariant.
-  "target": r = gripper position relative to the target (the reference rule, gain 20), which is
-      ill-conditioned near the goal; the rate is clipped to +-YAW_RATE_LIMIT.
+Action [B, 1, 2, 2]: the first vector is the linear velocity (m/s); the second, v, gives the yaw
+rate by the rule ``yaw_rule`` (clipped to +-YAW_RATE_LIMIT), each with a reference vector r, the
+act vector feature "lever":
+  "along" (default): w = gain (v . r) / |r|^2 with r the object's heading (its body x axis, a
+      unit vector): the component of v along the heading. Well conditioned and SE(2)-equivariant
+      (v and r rotate together), and an equivariant network reads it out without a handedness:
+      w is an invariant (e.g. sum_i (p_i - c) x d_target_i) times a vector parallel to an input.
+  "heading": w = gain (r x v_perp)_z / |r|^2 with the same r: the component across the heading.
+      Equally well conditioned, but the policy must turn an input by 90 degrees, which only the
+      signed spatial invariant can do; it learned much more slowly (docs/RESULTS.md, Learning).
+  "target": the reference rule, the "heading" formula with r = gripper position relative to the
+      target (gain 20), ill-conditioned near the goal.
 
 Actuator features (``features="paper"``, the paper's type / position / velocity / angular
 velocity): vectors pos (relative to the target), vel and lever (the heading rule's reference
@@ -37,17 +42,20 @@ from hepi.tasks.rigid import (
 from hepi.tasks.shapes import SHAPES
 
 SAMPLE_XY = 1.0  # object start x, y uniform in [-SAMPLE_XY, SAMPLE_XY] (m)
-YAW_GAINS = {"heading": 4.0, "target": 20.0}  # yaw-rule gain per rule
+YAW_GAINS = {"along": 4.0, "heading": 4.0, "target": 20.0}  # yaw-rule gain per rule (1/s)
 YAW_RATE_LIMIT = 10.0  # rad/s, clip of the commanded yaw rate
 SUCTION_RGBA = "0.2 0.3 0.9 1"
 
 
-def yaw_rate(v2: np.ndarray, lever: np.ndarray, gain: float) -> np.ndarray:
-    """w_z = gain * (r x v_perp)_z / |r|^2, clipped; v2, lever [B, 3] -> [B] (rad/s)."""
+def yaw_rate(v2: np.ndarray, lever: np.ndarray, rule: str) -> np.ndarray:
+    """The yaw rate [B] (rad/s, clipped) of ``rule`` from v2 and the lever r, both [B, 3]:
+    "along": gain (v2 . r) / |r|^2; "heading" and "target": gain (r x v_perp)_z / |r|^2."""
     r2 = np.maximum((lever * lever).sum(-1), 1e-9)
-    v_perp = v2 - ((v2 * lever).sum(-1) / r2)[:, None] * lever
-    cross_z = lever[:, 0] * v_perp[:, 1] - lever[:, 1] * v_perp[:, 0]
-    return np.clip(gain * cross_z / r2, -YAW_RATE_LIMIT, YAW_RATE_LIMIT)
+    if rule == "along":
+        rate = (v2 * lever).sum(-1) / r2
+    else:  # r x v_perp = r x v (the parallel part has no cross product)
+        rate = (lever[:, 0] * v2[:, 1] - lever[:, 1] * v2[:, 0]) / r2
+    return np.clip(YAW_GAINS[rule] * rate, -YAW_RATE_LIMIT, YAW_RATE_LIMIT)
 
 
 class RigidSliding(RigidTask):
@@ -69,7 +77,7 @@ class RigidSliding(RigidTask):
         "obj_vel": (-0.1, -0.1),
         "action_rate": (-0.002, -0.002),
     }
-    OPTIONS = {**RigidTask.OPTIONS, "yaw_rule": "heading"}
+    OPTIONS = {**RigidTask.OPTIONS, "yaw_rule": "along"}
 
     @classmethod
     def check_options(cls, options) -> None:
@@ -96,7 +104,7 @@ class RigidSliding(RigidTask):
 
     def lever(self) -> np.ndarray:
         """The yaw rule's lever r [B, 3] (heading unit vector or position relative to the target)."""
-        if self.yaw_rule == "heading":
+        if self.yaw_rule in ("along", "heading"):
             return self.object_rotation()[:, :, 0]
         return self.object_pose()[0] - self.goal_pos
 
@@ -118,7 +126,7 @@ class RigidSliding(RigidTask):
         v_lin, v2 = action[:, 0, 0], action[:, 0, 1]
         self.ctrl[:, 0] = v_lin[:, 0]
         self.ctrl[:, 1] = v_lin[:, 1]
-        self.ctrl[:, 2] = yaw_rate(v2, self.lever(), YAW_GAINS[self.yaw_rule])
+        self.ctrl[:, 2] = yaw_rate(v2, self.lever(), self.yaw_rule)
 
     # ----------------------------------------------------------------- obs / reward
     def node_features(self):
