@@ -1,0 +1,94 @@
+"""Can HEPi read Rigid-Sliding's yaw command from the paper's features? A supervised probe.
+
+On fixed random sliding scenes (all ten shapes, ``features="paper"``), HEPi at the CPU preset's size
+(ori_dim 8, hidden 32) regresses the second action vector onto the vector that a yaw rule turns
+into w = gain sin(yaw error) - the part of the yaw command a policy must learn from the object
+nodes' d_target vectors. Two choices are crossed, each as a ratio in one run:
+
+* the length unit of edge offsets (``TaskSpec.length_scale``): 1 m or the rigid tasks' 0.1 m;
+* the yaw rule: "along" (target v2 = sin(err) * heading) or "heading" (v2 = sin(err) * z x heading).
+
+Writes benchmarks/results/yaw_readout.json: the mean squared error (relative to the target's
+variance) after each block of Adam steps, per configuration.
+
+    python benchmarks/yaw_readout.py [--steps 300] [--scenes 512]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import hepi
+from hepi.nn import make_policy
+from hepi.rl.normalize import VecNormalizer
+
+OUT = Path(__file__).parent / "results" / "yaw_readout.json"
+
+
+def targets(task, rule: str) -> torch.Tensor:
+    """[B, 2] the v2 whose yaw rule gives gain * sin(goal yaw - yaw)."""
+    yaw = task.qpos[:, 2]
+    err = np.sin(np.arctan2(task.goal_heading[:, 1], task.goal_heading[:, 0]) - yaw)
+    lever = task.lever()[:, :2]
+    direction = lever if rule == "along" else np.stack([-lever[:, 1], lever[:, 0]], 1)
+    return torch.tensor(err[:, None] * direction, dtype=torch.float32)
+
+
+def probe(task, obs, rule: str, length_scale: float, steps: int, every: int, seed: int = 0) -> list[float]:
+    spec = dataclasses.replace(task.spec, length_scale=length_scale)
+    norm = VecNormalizer({"obj": len(spec.obj_vec), "act": len(spec.act_vec), "critic": len(spec.critic_vec)})
+    norm.update(obs)
+    x, y = norm(obs), targets(task, rule)
+    variance = float((y**2).sum(-1).mean())
+    torch.manual_seed(seed)
+    policy = make_policy("hepi", spec, ori_dim=8, hidden=32)
+    opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    gen = torch.Generator().manual_seed(seed)
+    curve = []
+    for step in range(1, steps + 1):
+        idx = torch.randint(0, len(y), (128,), generator=gen)
+        loss = ((policy.mean_std(x.index(idx))[0][:, 0, 1] - y[idx]) ** 2).sum(-1).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        if step % every == 0:
+            with torch.no_grad():
+                mse = ((policy.mean_std(x)[0][:, 0, 1] - y) ** 2).sum(-1).mean().item()
+            curve.append(mse / variance)
+    return curve
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--every", type=int, default=50)
+    parser.add_argument("--scenes", type=int, default=512)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    task = hepi.make("rigid-sliding", args.scenes, seed=0, nthread=1)
+    obs = task.reset()
+    results = []
+    for rule in ("along", "heading"):
+        for scale in (1.0, 0.1):
+            start = time.perf_counter()
+            curve = probe(task, obs, rule, scale, args.steps, args.every)
+            results.append({"rule": rule, "length_scale": scale, "relative_mse": curve,
+                            "seconds": time.perf_counter() - start})
+            print(f"rule {rule:8s} length_scale {scale:4.2f}: relative MSE every {args.every} steps "
+                  + " ".join(f"{v:.3f}" for v in curve), flush=True)
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps({"steps": args.steps, "every": args.every, "scenes": args.scenes,
+                               "model": "hepi ori_dim 8 hidden 32", "features": "paper",
+                               "results": results}, indent=2) + "\n")
+    print(f"wrote {OUT}")
+
+
+if __name__ == "__main__":
+    main()
