@@ -1,7 +1,6 @@
 """The memory-lean autograd functions equal the plain compositions, in values and gradients."""
 
 import copy
-import platform
 
 import pytest
 import torch
@@ -136,10 +135,6 @@ def test_bfloat16_gelu_mlp_and_fibre_mix_are_close_to_float64():
     for a, b in zip(_grads(mixed, [x, k, bias], grad.bfloat16()), _grads(ref, [x64, k64, bias64], grad),
                     strict=True):
         assert a.dtype == torch.float32 and _rel(a, b) < 3e-2
-
-
-def test_keep_freed_memory_reports_whether_glibc_took_the_settings():
-    assert kernels.keep_freed_memory() is (platform.libc_ver()[0] == "glibc")
 
 
 def _knn_neighbourhood(B: int, N: int, K: int, g: torch.Generator):

@@ -2,6 +2,7 @@
 exact resume after an interruption, NaN handling, eval.json, CLI errors."""
 
 import json
+import platform
 from types import SimpleNamespace
 
 import pytest
@@ -12,7 +13,7 @@ from omegaconf import OmegaConf
 from hepi.eval import evaluate
 from hepi.rl import train_cli
 from hepi.rl.logger import read_log
-from hepi.rl.trainer import Trainer, TrainingDiverged
+from hepi.rl.trainer import Trainer, TrainingDiverged, keep_freed_memory
 
 TINY = ["preset=cpu", "num_envs=3", "rollout_steps=100", "epochs=1", "minibatch_size=150",
         "model.options.ori_dim=4", "model.options.hidden=8", "critic.hidden=16", "eval.every=2",
@@ -132,3 +133,7 @@ def test_sharded_updates_match_unsharded_ones(full_run, tmp_path):
         torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
     for a, b in zip(full.critic.state_dict().values(), sharded.critic.state_dict().values(), strict=True):
         torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
+
+
+def test_keep_freed_memory_reports_whether_glibc_took_the_settings():
+    assert keep_freed_memory() is (platform.libc_ver()[0] == "glibc")

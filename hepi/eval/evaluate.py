@@ -19,53 +19,12 @@ from pathlib import Path
 
 import torch
 import yaml
-from torch import nn
 
 import hepi
 from hepi.eval.noise import add_observation_noise, parse_noise
-from hepi.rl.normalize import VecNormalizer
+from hepi.rl.episodes import run_episodes
 
 EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
-
-
-@torch.no_grad()
-def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str = "cpu",
-                 noise: dict[str, float] | None = None, seed: int = 0) -> dict[str, float]:
-    """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
-    the policy's mean on frozen normalization statistics; ``noise`` {"pos": std (m), "vel": std
-    (m/s)} is the observation noise of :func:`hepi.eval.noise.add_observation_noise`, drawn from ``seed``.
-
-    Returns return_mean, return_std (undiscounted, over envs), success_rate (at the episode's
-    last step), num_episodes, and term/<name>: each raw (unweighted) reward term summed over the
-    episode times dt, averaged over envs.
-    """
-    was_training = policy.training
-    policy.eval()
-    obs = task.reset()
-    B = task.num_envs
-    ret = torch.zeros(B, dtype=torch.float64)
-    terms: dict[str, torch.Tensor] = {}
-    info = {}
-    generator = torch.Generator().manual_seed(seed)
-    pos_std, vel_std = (noise or {}).get("pos", 0.0), (noise or {}).get("vel", 0.0)
-    for _ in range(task.spec.horizon):
-        noisy = add_observation_noise(obs, task.spec, pos_std, vel_std, generator)
-        mean, _ = policy.mean_std(normalizer(noisy).to(device))
-        obs, reward, done, info = task.step(mean.float().cpu())
-        ret += reward.double()
-        for k, v in info["reward_terms"].items():
-            terms[k] = terms.get(k, torch.zeros(B, dtype=torch.float64)) + v.double()
-    if not bool(done.all()):
-        raise RuntimeError(f"evaluation ran {task.spec.horizon} steps but the episode did not end")
-    policy.train(was_training)
-    out = {
-        "return_mean": ret.mean().item(),
-        "return_std": ret.std(unbiased=False).item(),
-        "success_rate": info["success"].double().mean().item(),
-        "num_episodes": B,
-    }
-    out.update({f"term/{k}": (v.mean() * task.dt).item() for k, v in terms.items()})
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,7 +70,12 @@ def main(argv: list[str] | None = None) -> int:
         task = hepi.make(cfg["task"]["id"], num_envs, seed=seed, **options)
     except ValueError as exc:
         parser.error(str(exc))
-    result = run_episodes(task, trainer.policy, trainer.normalizer, str(trainer.device), noise, seed)
+    generator = torch.Generator().manual_seed(seed)  # the noise's draws
+
+    def noisy(obs):
+        return add_observation_noise(obs, task.spec, noise["pos"], noise["vel"], generator)
+
+    result = run_episodes(task, trainer.policy, trainer.normalizer, str(trainer.device), noisy)
     resolved = {k: list(v) if isinstance(v, tuple) else v for k, v in task.options.items()}
     result.update({"task_options": resolved, "noise": noise})
     result.update({"checkpoint": str(ckpt), "frames": trainer.frames, "iteration": trainer.iteration,

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 
 from hepi.graph import Graph, NodeSet, knn
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 NOISE_KEYS = ("pos", "vel")
 POSITION_SIGNS = {"pos": 1.0, "d_target": -1.0, "d_initial": -1.0}  # feature += sign * d

@@ -7,7 +7,7 @@ from torch import Tensor, nn
 
 from hepi.graph import Graph
 from hepi.nn.inputs import check_graph, masked
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 
 def invariant_features(scalar: Tensor, vec: Tensor, z: bool = False) -> Tensor:

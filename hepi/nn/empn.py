@@ -16,7 +16,7 @@ from hepi.graph import Graph
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, obj_edges
 from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, orientation_grid, readout
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 
 def _pad_last(x: Tensor, size: int, dim: int = -1) -> Tensor:

@@ -7,7 +7,7 @@ import inspect
 
 from torch import nn
 
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 # name -> ("module:Class", fixed options)
 POLICIES: dict[str, tuple[str, dict]] = {

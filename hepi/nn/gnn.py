@@ -18,7 +18,7 @@ from hepi.graph import Graph
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, obj_edges, planar
 from hepi.nn.ponita import Neighbours, make_neighbours
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 
 def _mlp(in_dim: int, hidden: int) -> nn.Sequential:

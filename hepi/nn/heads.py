@@ -9,7 +9,7 @@ from torch.distributions import Independent, Normal
 
 from hepi.graph import Graph
 from hepi.nn.inputs import check_spec
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 INIT_STD = 1.0
 MIN_STD = 1e-5

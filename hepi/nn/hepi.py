@@ -18,7 +18,7 @@ from hepi.graph import Graph
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, nearest_obj, obj_edges
 from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, orientation_grid, readout
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 
 class HEPi(GaussianPolicy):

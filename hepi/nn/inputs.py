@@ -6,7 +6,7 @@ import torch
 from torch import Tensor
 
 from hepi.graph import Graph, NodeSet, knn
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 NODE_SETS = ("obj", "act", "critic")
 

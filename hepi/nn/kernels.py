@@ -11,11 +11,13 @@ the input's dtype). With ``torch.bfloat16`` the inputs and weights are rounded t
 block (AMX / tensor-core GEMMs accumulate in float32 inside each product); outputs are in the compute
 dtype (callers add them to a float32 residual stream), while the gradients of weights and inputs are
 returned in their own dtypes, summed over blocks in that dtype.
+
+Memory: every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh
+large temporaries cost more in page faults than the arithmetic on them (glibc returns them to the
+OS unless told otherwise: :func:`hepi.rl.trainer.keep_freed_memory`).
 """
 
 from __future__ import annotations
-
-import ctypes
 
 import torch
 from torch import Tensor
@@ -31,24 +33,6 @@ BLOCK_ROWS = 1 << 17
 SERIAL_BLOCK_BYTES = 1 << 21
 SLOT_ADDS = 8  # neighbourhoods of up to this many slots sum their messages by adds (_sum_slots)
 ROW_QUANTUM = 256  # shared-kernel rows are padded to a multiple of this (see _KernelRows)
-# Every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh large
-# temporaries cost more in page faults than the arithmetic on them (glibc returns them to the OS).
-_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc mallopt parameters
-
-
-def keep_freed_memory() -> bool:
-    """Make glibc malloc keep freed memory for reuse instead of returning it to the OS (process-wide).
-
-    Large tensors are then carved from pages the process already touched, with no page faults
-    (about 5% of HEPi's forward+backward here, docs/RESULTS.md); the resident size stays at its
-    peak. Returns False where the C library is not glibc. Opt-in: ``hepi train`` and the network
-    benchmark call it.
-    """
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        return bool(libc.mallopt(_M_MMAP_MAX, 0)) and bool(libc.mallopt(_M_TRIM_THRESHOLD, 1 << 30))
-    except (OSError, AttributeError):
-        return False
 
 
 def gather_rows(x: Tensor, idx: Tensor) -> Tensor:

@@ -10,7 +10,7 @@ from dataclasses import replace
 import torch
 
 from hepi.graph import Graph, NodeSet, knn
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 TYPE = ("type_obj", "type_act")
 

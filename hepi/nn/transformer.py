@@ -12,7 +12,7 @@ from torch import Tensor, nn
 from hepi.graph import Graph
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, planar
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 
 class Transformer(GaussianPolicy):

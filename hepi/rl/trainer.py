@@ -15,6 +15,7 @@ a resumed run replays the reset from it.
 from __future__ import annotations
 
 import copy
+import ctypes
 import inspect
 import math
 import shlex
@@ -26,12 +27,11 @@ import torch
 from omegaconf import OmegaConf
 
 import hepi
-from hepi.eval.evaluate import run_episodes
 from hepi.graph import Graph
 from hepi.nn import make_critic, make_policy
-from hepi.nn.kernels import keep_freed_memory
 from hepi.nn.parallel import ShardedBackward
 from hepi.rl import checkpoint
+from hepi.rl.episodes import run_episodes
 from hepi.rl.gaussian import flat, log_prob
 from hepi.rl.logger import Logger
 from hepi.rl.normalize import VecNormalizer
@@ -40,6 +40,22 @@ from hepi.rl.rollout import Batch, Rollout
 from hepi.rl.trpl.objective import TRPLObjective
 
 ALGOS = {"ppo": PPOObjective, "trpl": TRPLObjective}
+_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc mallopt parameters
+
+
+def keep_freed_memory() -> bool:
+    """Make glibc malloc keep freed memory for reuse instead of returning it to the OS (process-wide).
+
+    Large tensors are then carved from pages the process already touched, with no page faults
+    (about 5% of HEPi's forward+backward here, docs/RESULTS.md); the resident size stays at its
+    peak. Returns False where the C library is not glibc. Opt-in: the trainer calls it when the
+    config's ``keep_freed_memory`` is set, and so does the network benchmark.
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        return bool(libc.mallopt(_M_MMAP_MAX, 0)) and bool(libc.mallopt(_M_TRIM_THRESHOLD, 1 << 30))
+    except (OSError, AttributeError):
+        return False
 
 
 class TrainingDiverged(RuntimeError):

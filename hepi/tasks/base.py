@@ -50,7 +50,7 @@ import numpy as np
 import torch
 
 from hepi.graph import Graph
-from hepi.tasks.spec import TaskSpec
+from hepi.spec import TaskSpec
 
 QPOS_LIMIT = 1e3  # |qpos| beyond this counts as a blow-up
 QVEL_LIMIT = 1e3  # |qvel| beyond this counts as a blow-up

@@ -32,9 +32,9 @@ import numpy as np
 import torch
 
 from hepi.graph import Graph, NodeSet
+from hepi.spec import TaskSpec
 from hepi.tasks.base import BatchedTask
 from hepi.tasks.mjcf import add_velocity_actuator, fmt
-from hepi.tasks.spec import TaskSpec
 
 GRID = 16  # vertices per side
 SIZE = 1.0  # m, side length

@@ -39,5 +39,5 @@ def make(task_id: str, num_envs: int, seed: int = 0, **options):
 
 
 def spec(task_id: str, **options):
-    """The task's :class:`~hepi.tasks.spec.TaskSpec` for the given options, without physics."""
+    """The task's :class:`~hepi.spec.TaskSpec` for the given options, without physics."""
     return task_class(task_id).make_spec(**options)

@@ -26,10 +26,10 @@ import numpy as np
 import torch
 
 from hepi.graph import Graph, NodeSet, knn
+from hepi.spec import TaskSpec
 from hepi.tasks import shapes as shapes_mod
 from hepi.tasks.base import BatchedTask
 from hepi.tasks.mjcf import fmt, piece_geoms, polygon_inertia
-from hepi.tasks.spec import TaskSpec
 
 OBJECT_MASS = 1.0  # kg, every shape (uniform density prism)
 KV_LINEAR = 1000.0  # N s/m, velocity-actuator gain of the linear joints

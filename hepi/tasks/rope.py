@@ -21,9 +21,9 @@ import numpy as np
 import torch
 
 from hepi.graph import Graph, NodeSet, knn
+from hepi.spec import TaskSpec
 from hepi.tasks.base import BatchedTask
 from hepi.tasks.mjcf import add_velocity_actuator
-from hepi.tasks.spec import TaskSpec
 
 ROPE_RADIUS = 0.025  # m, capsule radius of the rope's edges
 ROPE_MASS = 1.0  # kg, total (spread evenly over the vertices)

@@ -1,0 +1,49 @@
+"""Mean-action episodes on a task's fixed scenes: the evaluation of the trainer and of ``hepi eval``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import nn
+
+from hepi.graph import Graph
+from hepi.rl.normalize import VecNormalizer
+
+
+@torch.no_grad()
+def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str = "cpu",
+                 transform: Callable[[Graph], Graph] | None = None) -> dict[str, float]:
+    """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
+    the policy's mean on frozen normalization statistics. ``transform`` maps each raw observation
+    before normalization (e.g. the observation noise of :mod:`hepi.eval.noise`); None: unchanged.
+
+    Returns return_mean, return_std (undiscounted, over envs), success_rate (at the episode's
+    last step), num_episodes, and term/<name>: each raw (unweighted) reward term summed over the
+    episode times dt, averaged over envs.
+    """
+    was_training = policy.training
+    policy.eval()
+    obs = task.reset()
+    B = task.num_envs
+    ret = torch.zeros(B, dtype=torch.float64)
+    terms: dict[str, torch.Tensor] = {}
+    info = {}
+    for _ in range(task.spec.horizon):
+        seen = obs if transform is None else transform(obs)
+        mean, _ = policy.mean_std(normalizer(seen).to(device))
+        obs, reward, done, info = task.step(mean.float().cpu())
+        ret += reward.double()
+        for k, v in info["reward_terms"].items():
+            terms[k] = terms.get(k, torch.zeros(B, dtype=torch.float64)) + v.double()
+    if not bool(done.all()):
+        raise RuntimeError(f"evaluation ran {task.spec.horizon} steps but the episode did not end")
+    policy.train(was_training)
+    out = {
+        "return_mean": ret.mean().item(),
+        "return_std": ret.std(unbiased=False).item(),
+        "success_rate": info["success"].double().mean().item(),
+        "num_episodes": B,
+    }
+    out.update({f"term/{k}": (v.mean() * task.dt).item() for k, v in terms.items()})
+    return out
