@@ -1,13 +1,19 @@
-"""A tiny real training run, then `hepi render --run` and `hepi eval` with evaluation-only
-task options (generalization) and input noise (robustness)."""
+"""A tiny real training run, then its policy loaded from a checkpoint alone, `hepi render --run` and
+`hepi eval` with evaluation-only task options (generalization) and input noise (robustness)."""
 
 import json
+import shutil
 
 import imageio.v3 as iio
 import pytest
+import torch
 
+import hepi
 from hepi.eval import evaluate, render
 from hepi.rl import train_cli
+from hepi.rl.checkpoint import load_policy
+from hepi.rl.trainer import Trainer
+from hepi.tasks.base import BatchedTask
 
 TINY = ["preset=cpu", "num_envs=2", "rollout_steps=100", "epochs=1", "minibatch_size=100",
         "model=gnn", "model.options.hidden=8", "critic.hidden=8", "eval.every=0", "eval.num_envs=2",
@@ -30,9 +36,36 @@ def test_render_a_trained_run(run_dir, tmp_path):
     assert frames.shape[0] == 100 and frames.std() > 0
 
 
-def test_render_run_without_checkpoint_says_what_is_missing(tmp_path):
-    with pytest.raises(FileNotFoundError, match="best.pt"):
-        render.trained_policy(tmp_path)
+def test_load_policy_builds_no_env_and_acts_as_the_trainer(run_dir, monkeypatch):
+    def no_env(*args, **kwargs):
+        raise AssertionError("load_policy built an env or a trainer")
+
+    monkeypatch.setattr(BatchedTask, "__init__", no_env)
+    monkeypatch.setattr(Trainer, "__init__", no_env)
+    run = load_policy(run_dir)
+    monkeypatch.undo()
+    assert not run.policy.training and run.path == run_dir / "best.pt"
+    assert (run.task_id, run.task_options) == ("rigid-sliding", {"shapes": ["plus"]})
+    assert (run.frames, run.iteration) == (200, 1) and run.config["model"]["name"] == "gnn"
+    obs = hepi.make(run.task_id, 3, seed=5, **run.task_options).reset()
+    trainer = Trainer.from_checkpoint(run.path, progress=False)
+    with torch.no_grad():
+        expected, _ = trainer.policy.eval().mean_std(trainer.normalizer(obs))
+    assert torch.equal(run.act(obs), expected)
+
+
+def test_load_policy_falls_back_to_last_and_names_what_is_missing(run_dir, tmp_path):
+    copy = shutil.copytree(run_dir, tmp_path / "run")
+    (copy / "best.pt").unlink()
+    assert load_policy(copy).path == copy / "last.pt"
+    assert load_policy(run_dir, "last").path == run_dir / "last.pt"
+    (copy / "last.pt").unlink()
+    with pytest.raises(FileNotFoundError, match="holds no best.pt or last.pt"):
+        load_policy(copy)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        load_policy(tmp_path / "nope", "last")
+    with pytest.raises(ValueError, match="'best', 'last'"):
+        load_policy(run_dir, "first")
 
 
 def _eval(run_dir, tmp_path, *extra):

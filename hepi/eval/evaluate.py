@@ -22,6 +22,7 @@ import yaml
 
 import hepi
 from hepi.eval.noise import add_observation_noise, parse_noise
+from hepi.rl.checkpoint import CHECKPOINTS, load_policy
 from hepi.rl.episodes import run_episodes
 
 EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
@@ -29,11 +30,9 @@ EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
 
 def main(argv: list[str] | None = None) -> int:
     """``hepi eval <run dir>``: evaluate the run's best (or last) checkpoint -> eval.json."""
-    from hepi.rl.trainer import Trainer
-
     parser = argparse.ArgumentParser(prog="hepi eval", description=__doc__.split("\n\n")[0])
     parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--checkpoint", default="best", choices=["best", "last"])
+    parser.add_argument("--checkpoint", default="best", choices=CHECKPOINTS)
     parser.add_argument("--num-envs", type=int, default=None, help="scenes (default: the run's eval size)")
     parser.add_argument("--seed", type=int, default=None, help="scene seed (default: the run's eval seed)")
     parser.add_argument("--out", type=Path, default=None, help="output file (default <run dir>/eval.json)")
@@ -42,12 +41,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--noise", nargs="+", default=[], metavar="KEY=STD",
                         help="observation noise before normalization: pos=STD (m) and/or vel=STD (m/s)")
     args = parser.parse_args(argv)
-    wanted = [f"{name}.pt" for name in dict.fromkeys((args.checkpoint, "last"))]
-    if not any((args.run_dir / name).is_file() for name in wanted):
-        problem = "does not exist" if not args.run_dir.exists() else f"holds no {' or '.join(wanted)}"
-        print(f"hepi eval: {args.run_dir} {problem}; give a run directory written by hepi train "
-              f"(it holds best.pt and last.pt)", file=sys.stderr)
+    try:
+        run = load_policy(args.run_dir, args.checkpoint)
+    except FileNotFoundError as exc:
+        print(f"hepi eval: {exc}", file=sys.stderr)
         return 2
+    run.use_threads()
     try:
         noise = parse_noise(args.noise)
     except ValueError as exc:
@@ -58,16 +57,11 @@ def main(argv: list[str] | None = None) -> int:
         if not sep or not key:
             parser.error(f"--option expects KEY=VALUE, got {item!r}")
         overrides[key] = yaml.safe_load(value)
-    ckpt = args.run_dir / f"{args.checkpoint}.pt"
-    if not ckpt.is_file():
-        ckpt = args.run_dir / "last.pt"
-    trainer = Trainer.from_checkpoint(ckpt)
-    cfg = trainer.cfg
+    cfg = run.config
     num_envs = args.num_envs or cfg["eval"]["num_envs"]
     seed = cfg["eval"]["seed"] if args.seed is None else args.seed
-    options = {**dict(cfg["task"].get("options") or {}), **overrides}
     try:
-        task = hepi.make(cfg["task"]["id"], num_envs, seed=seed, **options)
+        task = hepi.make(run.task_id, num_envs, seed=seed, **{**run.task_options, **overrides})
     except ValueError as exc:
         parser.error(str(exc))
     generator = torch.Generator().manual_seed(seed)  # the noise's draws
@@ -75,11 +69,11 @@ def main(argv: list[str] | None = None) -> int:
     def noisy(obs):
         return add_observation_noise(obs, task.spec, noise["pos"], noise["vel"], generator)
 
-    result = run_episodes(task, trainer.policy, trainer.normalizer, str(trainer.device), noisy)
+    result = run_episodes(task, run.policy, run.normalizer, str(run.device), noisy)
     resolved = {k: list(v) if isinstance(v, tuple) else v for k, v in task.options.items()}
     result.update({"task_options": resolved, "noise": noise})
-    result.update({"checkpoint": str(ckpt), "frames": trainer.frames, "iteration": trainer.iteration,
-                   "task": cfg["task"]["id"], "model": cfg["model"]["name"], "algo": cfg["algo"]["name"],
+    result.update({"checkpoint": str(run.path), "frames": run.frames, "iteration": run.iteration,
+                   "task": run.task_id, "model": cfg["model"]["name"], "algo": cfg["algo"]["name"],
                    "seed": cfg["seed"], "eval_seed": seed})
     out = args.out or args.run_dir / "eval.json"
     out.write_text(json.dumps(result, indent=2) + "\n")

@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 import hepi  # noqa: E402
+from hepi.rl.checkpoint import CHECKPOINTS, load_policy  # noqa: E402
 
 # default camera per task dimension (a task may set RENDER_CAMERA):
 # (distance m, elevation deg, azimuth deg, lookat)
@@ -128,35 +129,14 @@ def make_policy(task, name: str, seed: int = 0) -> Callable[[object], torch.Tens
     raise ValueError(f"unknown policy {name!r}; choose from {list(POLICIES)}")
 
 
-def trained_policy(run_dir: Path, checkpoint: str = "best"):
-    """(task options, policy(obs) -> mean action) of a run's checkpoint, on frozen normalization."""
-    from hepi.rl.trainer import Trainer
-
-    path = run_dir / f"{checkpoint}.pt"
-    if not run_dir.is_dir():
-        raise FileNotFoundError(f"{run_dir} does not exist; give a run directory written by hepi train "
-                                f"(it holds best.pt and last.pt)")
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} not found; a run directory written by hepi train holds best.pt "
-                                f"and last.pt")
-    trainer = Trainer.from_checkpoint(path, progress=False)
-    trainer.policy.eval()
-
-    @torch.no_grad()
-    def act(obs):
-        mean, _ = trainer.policy.mean_std(trainer.normalizer(obs).to(trainer.device))
-        return mean.float().cpu()
-
-    return trainer.cfg["task"], act
-
-
 def main(argv: list[str] | None = None) -> int:
     """``hepi render``: roll out a scripted, random or trained policy and write the video; exit code."""
     parser = argparse.ArgumentParser(prog="hepi render", description="render task rollouts to MP4")
     parser.add_argument("--task", help=f"one of {', '.join(hepi.list_tasks())} (not with --run)")
     parser.add_argument("--policy", default="scripted", choices=POLICIES)
     parser.add_argument("--run", type=Path, default=None, help="render this training run's policy")
-    parser.add_argument("--checkpoint", default="best", choices=["best", "last"])
+    parser.add_argument("--checkpoint", default="best", choices=CHECKPOINTS,
+                        help="best falls back to last when the run has no best.pt")
     parser.add_argument("--out", type=Path, required=True, help="output .mp4 (or .gif)")
     parser.add_argument("--num-envs", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
@@ -169,12 +149,13 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.run is not None:
         try:
-            task_cfg, policy = trained_policy(args.run, args.checkpoint)
+            run = load_policy(args.run, args.checkpoint)
         except FileNotFoundError as exc:
             print(f"hepi render: {exc}", file=sys.stderr)
             return 2
-        task = hepi.make(task_cfg["id"], num_envs=args.num_envs, seed=args.seed,
-                         **dict(task_cfg.get("options") or {}))
+        run.use_threads()
+        task = hepi.make(run.task_id, num_envs=args.num_envs, seed=args.seed, **run.task_options)
+        policy = run.act
     elif args.task is None:
         parser.error("give --task (with --policy random|scripted) or --run <run dir>")
     else:

@@ -1,15 +1,29 @@
 """Checkpoints: everything a run needs to continue exactly, saved with torch.save and loaded
-with ``weights_only=True`` (tensors, numbers, strings, lists and dicts only)."""
+with ``weights_only=True`` (tensors, numbers, strings, lists and dicts only); and
+:func:`load_policy`, the policy of a run for inference (no training envs, no optimizers).
+
+A run directory written by ``hepi train`` holds ``last.pt`` (the latest state) and ``best.pt``
+(the best evaluation so far); see :mod:`hepi.rl.trainer`.
+"""
 
 from __future__ import annotations
 
 import os
 import random
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from torch import Tensor, nn
+
+from hepi.graph import Graph
+from hepi.nn import make_policy
+from hepi.rl.normalize import VecNormalizer
+from hepi.tasks.registry import spec as task_spec
+
+CHECKPOINTS = ("best", "last")
 
 
 def save(path: str | Path, state: dict[str, Any]) -> None:
@@ -69,3 +83,59 @@ def set_global_rng_state(state: dict[str, Any]) -> None:
     keys = n["keys"].numpy().astype(np.uint32)
     np.random.set_state((n["kind"], keys, n["pos"], n["has_gauss"], n["gauss"]))
     torch.set_rng_state(state["torch"])
+
+
+@dataclass
+class PolicyCheckpoint:
+    """What inference needs from a checkpoint: the policy (eval mode, on ``device``), its frozen
+    normalizer, the task it was trained on, the run's config and how far the run had trained."""
+
+    policy: nn.Module
+    normalizer: VecNormalizer
+    task_id: str
+    task_options: dict[str, Any]
+    config: dict[str, Any]
+    frames: int
+    iteration: int
+    path: Path
+    device: torch.device
+
+    def use_threads(self) -> None:
+        """Give torch the run's intra-op ``threads`` (as it trained and evaluated; unset: unchanged)."""
+        if self.config.get("threads"):
+            torch.set_num_threads(int(self.config["threads"]))
+
+    @torch.no_grad()
+    def act(self, obs: Graph) -> Tensor:
+        """The policy's mean action [B, *action_shape] (float32, CPU) for a raw observation."""
+        mean, _ = self.policy.mean_std(self.normalizer(obs).to(self.device))
+        return mean.float().cpu()
+
+
+def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
+    """The policy of ``run_dir``'s ``which`` checkpoint ("best", falling back to "last" when the run
+    has no best.pt yet; or "last"), built from the checkpoint alone.
+
+    Raises FileNotFoundError naming the directory and the files it lacks.
+    """
+    if which not in CHECKPOINTS:
+        raise ValueError(f"checkpoint: expected one of {list(CHECKPOINTS)}, got {which!r}")
+    run_dir = Path(run_dir)
+    wanted = [f"{name}.pt" for name in dict.fromkeys((which, "last"))]
+    path = next((run_dir / name for name in wanted if (run_dir / name).is_file()), None)
+    if path is None:
+        problem = "does not exist" if not run_dir.exists() else f"holds no {' or '.join(wanted)}"
+        raise FileNotFoundError(f"{run_dir} {problem}; give a run directory written by hepi train "
+                                f"(it holds best.pt and last.pt)")
+    state = load(path)
+    cfg = state["config"]
+    options = dict(cfg["task"].get("options") or {})
+    spec = task_spec(cfg["task"]["id"], **options)
+    device = torch.device(cfg["device"])
+    policy = make_policy(cfg["model"]["name"], spec, **(cfg["model"].get("options") or {}))
+    policy.load_state_dict(state["policy"])
+    normalizer = VecNormalizer.for_spec(spec, floor=cfg["normalizer"]["floor"])
+    normalizer.load_state_dict(state["normalizer"])
+    counters = state["counters"]
+    return PolicyCheckpoint(policy.to(device).eval(), normalizer, cfg["task"]["id"], options, cfg,
+                            counters["frames"], counters["iteration"], path, device)

@@ -12,6 +12,7 @@ import torch
 from torch import Tensor, nn
 
 from hepi.graph import Graph, NodeSet
+from hepi.spec import TaskSpec
 
 NODE_SETS = ("obj", "act", "critic")
 
@@ -32,6 +33,12 @@ class VecNormalizer(nn.Module):
         for name in NODE_SETS:
             self.register_buffer(f"{name}_mean_sq", torch.ones(num_vec[name], dtype=torch.float64))
             self.register_buffer(f"{name}_count", torch.zeros((), dtype=torch.float64))
+
+    @classmethod
+    def for_spec(cls, spec: TaskSpec, floor: float = 0.1) -> VecNormalizer:
+        """A normalizer for the vector features of ``spec``'s obj, act and critic node sets."""
+        return cls({"obj": len(spec.obj_vec), "act": len(spec.act_vec), "critic": len(spec.critic_vec)},
+                   floor=floor)
 
     @torch.no_grad()
     def update(self, graph: Graph) -> None:

@@ -113,9 +113,7 @@ class Trainer:
         self.critic = make_critic(self.spec, **(cfg.get("critic") or {}))
         self.policy.to(self.device)
         self.critic.to(self.device)
-        norm = cfg["normalizer"]
-        self.normalizer = VecNormalizer({"obj": len(self.spec.obj_vec), "act": len(self.spec.act_vec),
-                                         "critic": len(self.spec.critic_vec)}, floor=norm["floor"])
+        self.normalizer = VecNormalizer.for_spec(self.spec, floor=cfg["normalizer"]["floor"])
         self.objective = make_objective(dict(cfg["algo"]))
         adam = dict(eps=cfg["adam_eps"])
         self.opt_actor = torch.optim.Adam(self.policy.parameters(), lr=cfg["lr_actor"], **adam)
