@@ -1,0 +1,85 @@
+"""Frames per second of the whole training loop (collection + update), and its split, per setting.
+
+Builds the real trainer of ``hepi train preset=cpu task=T model=M`` and times whole iterations
+(collect ``num_envs x rollout_steps`` frames, then the minibatch epochs), alternating the settings
+to compare iteration by iteration in one process (A B A B ...), so that the shared machine's load
+falls on all of them alike. Each setting is a list of Hydra overrides on top of the preset; the
+first is the reference, and the JSON reports each one's frames/s as a ratio to it.
+
+    python benchmarks/train_throughput.py --task rigid-sliding --model hepi --iterations 4 \
+        --setting "" --setting "epochs=1 minibatch_size=256"
+
+Writes benchmarks/results/train_throughput-<task>-<model>.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from hepi.rl import train_cli
+from hepi.rl.trainer import Trainer
+
+OUT_DIR = Path(__file__).parent / "results"
+
+
+def make_trainer(task: str, model: str, overrides: list[str]) -> Trainer:
+    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
+        preset = ["preset=cpu", f"task={task}", f"model={model}", "tensorboard=false"]
+        cfg = compose("config", overrides=[*preset, *overrides])
+    cfg = OmegaConf.to_container(cfg, resolve=True)
+    cfg.pop("hydra", None)
+    return Trainer(cfg, run_dir=None, progress=False)
+
+
+def time_iteration(trainer: Trainer) -> dict[str, float]:
+    """One collection + update: seconds of each and the frames."""
+    start = time.perf_counter()
+    batch, _ = trainer.collect()
+    collected = time.perf_counter()
+    trainer.update(batch)
+    done = time.perf_counter()
+    return {"collect_s": collected - start, "update_s": done - collected, "frames": batch.size}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", default="rigid-sliding")
+    parser.add_argument("--model", default="hepi")
+    parser.add_argument("--iterations", type=int, default=4, help="timed iterations per setting")
+    parser.add_argument("--setting", action="append", default=None,
+                        help='space-separated overrides of one setting ("" = the preset); repeatable')
+    args = parser.parse_args()
+    settings = args.setting or [""]
+    trainers = [make_trainer(args.task, args.model, s.split()) for s in settings]
+    for t in trainers:  # warm-up: first-call allocations and kernel builds
+        time_iteration(t)
+    times: list[list[dict[str, float]]] = [[] for _ in settings]
+    for _ in range(args.iterations):
+        for i, t in enumerate(trainers):
+            times[i].append(time_iteration(t))
+    rows = []
+    for setting, ts in zip(settings, times, strict=True):
+        fps = [x["frames"] / (x["collect_s"] + x["update_s"]) for x in ts]
+        collect = sum(x["collect_s"] for x in ts) / sum(x["collect_s"] + x["update_s"] for x in ts)
+        rows.append({"setting": setting or "(preset)", "fps_median": statistics.median(fps), "fps": fps,
+                     "collect_fraction": collect, "frames_per_iteration": ts[0]["frames"]})
+    for row in rows:
+        row["fps_ratio"] = row["fps_median"] / rows[0]["fps_median"]
+        print(f"{row['setting']:40s} {row['fps_median']:8.0f} frames/s  x{row['fps_ratio']:.2f}  "
+              f"collect {row['collect_fraction']:.0%}")
+    out = OUT_DIR / f"train_throughput-{args.task}-{args.model}.json"
+    OUT_DIR.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"task": args.task, "model": args.model, "iterations": args.iterations,
+                               "settings": rows}, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
