@@ -7,6 +7,7 @@ import pytest
 import torch
 
 import hepi
+from hepi.tasks.registry import list_tasks, task_class
 from hepi.tasks.rigid_sliding import RigidSliding
 
 
@@ -126,6 +127,31 @@ def test_bad_options_and_task_id():
         hepi.make("rigid-sliding", 2, knn_k=0)
     with pytest.raises(ValueError, match="num_envs"):
         hepi.make("rigid-sliding", 0)
+
+
+@pytest.mark.parametrize("name", ["spec", "seed", "dt", "options", "qpos", "reset", "HORIZON", "_rng"])
+def test_an_option_may_not_take_a_task_attribute_name(name):
+    with pytest.raises(TypeError, match=f"{name!r}.*BatchedTask attributes"):
+        type("Shadowing", (RigidSliding,), {"OPTIONS": {**RigidSliding.OPTIONS, name: 1}})
+
+
+def test_options_are_read_from_the_resolved_mapping_only():
+    task = hepi.make("rigid-sliding", 2, shapes="plus", knn_k=4)
+    assert task.options["shapes"] == task.shapes == ("plus",) and task.options["knn_k"] == 4
+    assert task.options["yaw_rule"] == "along" and task.options["features"] == "paper"
+    assert not hasattr(task, "knn_k") and not hasattr(task, "yaw_rule")  # no attribute per option
+    with pytest.raises(TypeError):
+        task.options["knn_k"] = 5  # fixed when the task is built (its spec and models follow them)
+
+
+@pytest.mark.parametrize("task_id", list_tasks())
+def test_every_model_steps_at_physics_dt_and_the_env_dt_is_derived_once(task_id):
+    cls = task_class(task_id)
+    slow = type(cls.__name__, (cls,), {"PHYSICS_DT": cls.PHYSICS_DT / 2})
+    for task in (cls(2), slow(2)):
+        assert {m.opt.timestep for m in task.models} == {task.PHYSICS_DT}
+        assert task.dt == task.spec.dt == type(task).env_dt() == task.DECIMATION * task.PHYSICS_DT
+    assert slow(2).dt == cls.env_dt() / 2
 
 
 def test_blow_up_resets_env_and_is_counted(tmp_path, monkeypatch):

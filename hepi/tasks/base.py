@@ -4,13 +4,15 @@ A task subclass supplies the physics and the meaning; this class does the bookke
 
 Class attributes
     NAME, HORIZON (env steps), DECIMATION (physics steps per env step), WARMUP (zero-action env
-    steps after every reset), PHYSICS_DT (s), ACTION_SCALE, N_LAST (the final steps that use the
-    "last" reward weights), REWARD_WEIGHTS {term: (weight, last_weight)} (negative = penalty),
-    OPTIONS {option: default} (every task has ``features``: "paper" | "assisted"),
-    LENGTH_SCALE (m, the unit networks measure edge offsets in), SCENE_STATE (names of the per-env
-    array attributes that sample_scenes writes besides the physics state, e.g. the target).
+    steps after every reset), PHYSICS_DT (s, the timestep every model of the task is built with),
+    ACTION_SCALE, N_LAST (the final steps that use the "last" reward weights), REWARD_WEIGHTS
+    {term: (weight, last_weight)} (negative = penalty), OPTIONS {option: default} (every task has
+    ``features``: "paper" | "assisted"; a task reads ``self.options[name]``, resolved and checked;
+    an option may not take the name of a BatchedTask attribute), LENGTH_SCALE (m, the unit
+    networks measure edge offsets in), SCENE_STATE (names of the per-env array attributes that
+    sample_scenes writes besides the physics state, e.g. the target).
 Hooks
-    make_spec(**options) -> TaskSpec           (classmethod; no physics)
+    make_spec(**options) -> TaskSpec           (classmethod; no physics; dt = cls.env_dt())
     check_options(options) -> None              (raise ValueError on bad values)
     build_models() -> list[MjModel]             one per env, all with the same MjData layout
     setup()                                     after the Batch exists: bind arrays, caches
@@ -24,8 +26,8 @@ Hooks
     restore_scene()                             after set_state: rebuild what derives from the
                                                 SCENE_STATE arrays (caches, target keypoints)
 
-Step semantics: reward = dt * sum_k w_k term_k with dt = DECIMATION * PHYSICS_DT and the
-"last" weights on the final N_LAST steps of the episode. All envs share one episode clock;
+Step semantics: reward = dt * sum_k w_k term_k with dt = env_dt() = DECIMATION * PHYSICS_DT and
+the "last" weights on the final N_LAST steps of the episode. All envs share one episode clock;
 at the horizon ``done`` is all-True and every env is reset (new scenes from the task's RNG,
 then the warm-up), so the returned obs is the first obs of the new episodes. ``reset()``
 re-seeds the RNG, so it gives the same scenes every time. An env whose physics blows up
@@ -42,6 +44,8 @@ from __future__ import annotations
 
 import copy
 import os
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 import mujoco
@@ -73,18 +77,41 @@ class BatchedTask:
     OPTIONS: dict[str, Any] = {"features": "paper"}
     LENGTH_SCALE: float = 1.0  # m, the unit networks measure edge offsets in (TaskSpec.length_scale)
     SCENE_STATE: tuple[str, ...] = ()  # per-env array attributes sampled with the scene
+    # Set by __init__ (with the methods and constants above, names no option may take):
+    options: Mapping[str, Any]  # the resolved options (read-only), checked against OPTIONS
+    num_envs: int
+    seed: int
+    spec: TaskSpec
+    action_shape: tuple[int, int, int]
+    dt: float  # s, one env step (env_dt())
+    models: list[mujoco.MjModel]  # one per env
+    model: mujoco.MjModel  # env 0's
+    batch: mujoco.batch.Batch
+    qpos: np.ndarray  # [B, nq], qvel [B, nv], ctrl [B, nu]: bound views of the Batch's arrays
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    all_ids: np.ndarray
+    total_instabilities: int
+    episode_step: int
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        """Reject OPTIONS whose names are BatchedTask attributes (or private), at class definition."""
+        super().__init_subclass__(**kwargs)
+        taken = set(dir(BatchedTask)) | set(BatchedTask.__annotations__)
+        clash = sorted(name for name in cls.OPTIONS if name in taken or name.startswith("_"))
+        if clash:
+            raise TypeError(f"{cls.__name__}.OPTIONS: option name(s) {clash} are BatchedTask attributes "
+                            f"or private; give the option another name")
 
     def __init__(self, num_envs: int, seed: int = 0, nthread: int | None = None, **options):
         if not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-        self.options = self.resolve_options(**options)
-        for key, value in self.options.items():
-            setattr(self, key, value)
+        self.options = MappingProxyType(self.resolve_options(**options))
         self.num_envs = int(num_envs)
         self.seed = int(seed)
-        self.spec: TaskSpec = self.make_spec(**self.options)
+        self.spec = self.make_spec(**self.options)
         self.action_shape = self.spec.action_shape
-        self.dt = self.DECIMATION * self.PHYSICS_DT
+        self.dt = self.env_dt()
         models = self.build_models()
         if len(models) != self.num_envs:
             raise RuntimeError(f"build_models returned {len(models)} models for {self.num_envs} envs")
@@ -124,6 +151,11 @@ class BatchedTask:
     @classmethod
     def check_options(cls, options: dict[str, Any]) -> None:
         """Validate option values (override)."""
+
+    @classmethod
+    def env_dt(cls) -> float:
+        """Seconds of one env step: DECIMATION physics steps of PHYSICS_DT."""
+        return cls.DECIMATION * cls.PHYSICS_DT
 
     @classmethod
     def make_spec(cls, **options) -> TaskSpec:  # pragma: no cover - abstract

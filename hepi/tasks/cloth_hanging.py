@@ -108,11 +108,12 @@ def cloth_mesh(hole: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def cloth_model(mesh: dict[str, np.ndarray]) -> mujoco.MjModel:
-    """The MuJoCo model of one cloth (with its hole) and the hanger (a mocap capsule)."""
+def cloth_model(mesh: dict[str, np.ndarray], timestep: float) -> mujoco.MjModel:
+    """The MuJoCo model of one cloth (with its hole) and the hanger (a mocap capsule); physics step
+    ``timestep`` (s, the task's PHYSICS_DT)."""
     xml = f"""
 <mujoco model="cloth-hanging">
-  <option timestep="{BatchedTask.PHYSICS_DT}" integrator="discrete" gravity="0 0 0"
+  <option timestep="{timestep:.6g}" integrator="discrete" gravity="0 0 0"
           iterations="50" ls_iterations="20"/>
   <visual><global offwidth="640" offheight="640"/><headlight ambient="0.4 0.4 0.4"/></visual>
   <asset><texture name="sky" type="skybox" builtin="gradient" rgb1="0.6 0.7 0.8" rgb2="0.95 0.95 0.95"
@@ -212,15 +213,15 @@ class ClothHanging(BatchedTask):
             obj_edges="complete",
             knn_k=N_HOLE_NODES,
             horizon=cls.HORIZON,
-            dt=cls.DECIMATION * cls.PHYSICS_DT,
+            dt=cls.env_dt(),
             length_scale=cls.LENGTH_SCALE,
         )
 
     def build_models(self) -> list[mujoco.MjModel]:
         holes = hole_centres()
-        holes = holes[: N_HOLES // 2] if self.hole_set == "train" else holes[N_HOLES // 2 :]
+        holes = holes[: N_HOLES // 2] if self.options["hole_set"] == "train" else holes[N_HOLES // 2 :]
         self.meshes = [cloth_mesh(h) for h in holes]
-        self.hole_models = [cloth_model(m) for m in self.meshes]
+        self.hole_models = [cloth_model(m, self.PHYSICS_DT) for m in self.meshes]
         self.env_hole = np.arange(self.num_envs) * len(holes) // self.num_envs  # equal blocks
         return [self.hole_models[h] for h in self.env_hole]
 
@@ -290,8 +291,8 @@ class ClothHanging(BatchedTask):
         rest = self.rest[self.env_hole[ids]]
         xz = rng.uniform(-HANGER_XZ_RANGE, HANGER_XZ_RANGE, (n, 2))
         centre = np.stack([xz[:, 0], np.full(n, HANGER_Y), xz[:, 1]], -1)
-        yaw_max = YAW_MAX[self.hanger_orientation]
-        full = self.hanger_orientation == "full"
+        yaw_max = YAW_MAX[self.options["hanger_orientation"]]
+        full = self.options["hanger_orientation"] == "full"
         roll = rng.uniform(*ROLL_RANGE, n) if full else np.zeros(n)
         h_pitch = rng.uniform(*PITCH_RANGE, n) if full else np.zeros(n)
         yaw = rng.uniform(-yaw_max, yaw_max, n)
@@ -323,7 +324,8 @@ class ClothHanging(BatchedTask):
         vel = self.particle_velocities()
         target = np.broadcast_to(self.hanger_centre()[:, None], pos.shape)
         # assisted: the beam's axis on every node (the paper's nodes see it only through d_target)
-        aid = [np.broadcast_to(self.hanger_axis[:, None], pos.shape)] if self.features == "assisted" else []
+        assisted = self.options["features"] == "assisted"
+        aid = [np.broadcast_to(self.hanger_axis[:, None], pos.shape)] if assisted else []
         hole = self.hole_nodes[self.env_hole][..., None]
         take = lambda x: np.take_along_axis(x, hole, axis=1)  # noqa: E731
         obj_pos = take(pos)

@@ -62,14 +62,15 @@ def joints_xml(joints, damping=None, armature: float = YAW_ARMATURE) -> str:
     return "".join(out)
 
 
-def velocity_actuators(joints, force: float | None = None, torque: float | None = None) -> str:
+def velocity_actuators(joints, timestep: float, force: float | None = None,
+                       torque: float | None = None) -> str:
     """Velocity actuators (KV_LINEAR / KV_YAW) on the joints, optionally force-limited.
 
     A limited servo's gain is capped at the deadbeat gain m / dt (OBJECT_MASS, or YAW_ARMATURE, over
-    the physics step). MuJoCo's implicit actuator damping does not act on a clamped force, so with a
-    larger gain one saturated step changes the velocity by more than the unclamped band limit / kv,
-    and the velocity cycles around the command (insertion's yaw at kv 50: 0 / -0.36 rad/s for a
-    -0.27 command, x at kv 1000: 0.2 / 0.4 m/s for 0.3).
+    the physics step ``timestep``, s). MuJoCo's implicit actuator damping does not act on a clamped
+    force, so with a larger gain one saturated step changes the velocity by more than the unclamped
+    band limit / kv, and the velocity cycles around the command (insertion's yaw at kv 50: 0 / -0.36
+    rad/s for a -0.27 command, x at kv 1000: 0.2 / 0.4 m/s for 0.3).
     """
     out = []
     for name, kind, _ in joints:
@@ -77,17 +78,18 @@ def velocity_actuators(joints, force: float | None = None, torque: float | None 
         limit = torque if hinge else force
         kv, rng = KV_YAW if hinge else KV_LINEAR, ""
         if limit:
-            kv = min(kv, (YAW_ARMATURE if hinge else OBJECT_MASS) / BatchedTask.PHYSICS_DT)
+            kv = min(kv, (YAW_ARMATURE if hinge else OBJECT_MASS) / timestep)
             rng = f' forcelimited="true" forcerange="{-limit} {limit}"'
         out.append(f'<velocity joint="{name}" kv="{kv:.6g}"{rng}/>')
     return "".join(out)
 
 
 def scene_xml(name: str, shape, slots: int, k: int, joints: str, actuators: str, body_z: float,
-              contact: bool = False, extra_body: str = "", extra_world: str = "",
+              timestep: float, contact: bool = False, extra_body: str = "", extra_world: str = "",
               extra_assets: str = "", extra: str = "", floor_z: float = 0.0) -> str:
     """MJCF of one env: floor, the object (its pieces padded to ``slots`` geoms of ``k``-gon
-    prisms) on ``joints`` at height ``body_z``, the target ghost (mocap body 0), plus extras.
+    prisms) on ``joints`` at height ``body_z``, the target ghost (mocap body 0), plus extras;
+    physics step ``timestep`` (s, the task's PHYSICS_DT).
 
     ``contact`` lets the object's pieces collide (contype/conaffinity 1); without it collisions
     are disabled model-wide. ``extra_body`` goes into the object body, ``extra`` into <mujoco>
@@ -104,7 +106,7 @@ def scene_xml(name: str, shape, slots: int, k: int, joints: str, actuators: str,
     flag = "" if contact else '<flag contact="disable"/>'
     return f"""<mujoco model="{name}">
 <compiler angle="radian"/>
-<option timestep="0.01" integrator="implicitfast" gravity="0 0 0">{flag}</option>
+<option timestep="{timestep:.6g}" integrator="implicitfast" gravity="0 0 0">{flag}</option>
 <visual><global offwidth="640" offheight="480"/>
 <headlight ambient="0.35 0.35 0.35" diffuse="0.35 0.35 0.35" specular="0.05 0.05 0.05"/></visual>
 <asset>{assets}{g_assets}{extra_assets}
@@ -267,7 +269,7 @@ class RigidTask(BatchedTask):
             obj_edges="knn",
             knn_k=opts["knn_k"],
             horizon=cls.HORIZON,
-            dt=cls.DECIMATION * cls.PHYSICS_DT,
+            dt=cls.env_dt(),
             length_scale=cls.LENGTH_SCALE,
         )
 
@@ -277,6 +279,11 @@ class RigidTask(BatchedTask):
         return cls.ACT_VEC + (cls.ASSISTED_ACT_VEC if features == "assisted" else ())
 
     # ----------------------------------------------------------------- models
+    @property
+    def shapes(self) -> tuple[str, ...]:
+        """The shape names (option ``shapes``, resolved), spread over the envs in equal blocks."""
+        return self.options["shapes"]
+
     def build_models(self):
         import mujoco
 
@@ -301,7 +308,7 @@ class RigidTask(BatchedTask):
 
     def setup(self) -> None:
         n = self.spec.num_obj
-        kps = [s.keypoints(self.resolution) for s in self.shape_objs]
+        kps = [s.keypoints(self.options["resolution"]) for s in self.shape_objs]
         kp = np.zeros((len(kps), n, 3))
         mask = np.zeros((len(kps), n), dtype=bool)
         for i, p in enumerate(kps):
@@ -309,7 +316,7 @@ class RigidTask(BatchedTask):
             mask[i, : len(p)] = True
         if self.DIM == 2:
             kp[..., 2] = 0.0
-        edges = knn(torch.from_numpy(kp).float(), torch.from_numpy(mask), self.knn_k)
+        edges = knn(torch.from_numpy(kp).float(), torch.from_numpy(mask), self.options["knn_k"])
         self.kp_body = kp[self.env_shape]  # [B, N, 3]
         self.kp_mask = mask[self.env_shape]
         B, N, A = self.num_envs, n, self.NUM_ACT

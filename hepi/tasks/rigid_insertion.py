@@ -73,9 +73,9 @@ class RigidInsertion(RigidSliding):
                                     PAD_COLLIDER)
         return scene_xml(
             self.NAME, shape, slots, k, joints=joints_xml(SPATIAL_JOINTS),
-            actuators=velocity_actuators(SPATIAL_JOINTS, FORCE_LIMIT, TORQUE_LIMIT), body_z=0.0,
-            contact=True, extra_world=f'<body name="plate" mocap="true">{plate}</body>',
-            extra_assets=assets, floor_z=-0.3,
+            actuators=velocity_actuators(SPATIAL_JOINTS, self.PHYSICS_DT, FORCE_LIMIT, TORQUE_LIMIT),
+            body_z=0.0, timestep=self.PHYSICS_DT, contact=True, extra_assets=assets, floor_z=-0.3,
+            extra_world=f'<body name="plate" mocap="true">{plate}</body>',
         )
 
     # ----------------------------------------------------------------- state
@@ -98,7 +98,7 @@ class RigidInsertion(RigidSliding):
 
     def apply_action(self, action: np.ndarray) -> None:
         self.ctrl[:, :3] = action[:, 0, 0]
-        self.ctrl[:, 3] = yaw_rate(action[:, 0, 1], self.lever(), self.yaw_rule)
+        self.ctrl[:, 3] = yaw_rate(action[:, 0, 1], self.lever(), self.options["yaw_rule"])
 
     # ----------------------------------------------------------------- obs / reward
     def node_features(self):

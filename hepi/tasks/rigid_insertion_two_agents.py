@@ -73,7 +73,7 @@ class RigidInsertionTwoAgents(RigidTask):
             ]
         return scene_xml(
             self.NAME, shape, slots, k, joints=f'<joint name="free" type="free" damping="{OBJ_DAMPING}"/>',
-            actuators="".join(motors), body_z=0.0, extra_world="".join(acts),
+            actuators="".join(motors), body_z=0.0, timestep=self.PHYSICS_DT, extra_world="".join(acts),
             extra=f"<equality>{''.join(eqs)}</equality>", floor_z=FLOOR_Z,
         )
 

@@ -67,7 +67,7 @@ class RigidPushing(RigidTask):
         )
         return scene_xml(
             self.NAME, shape, slots, k, joints=joints_xml(PLANAR_JOINTS, damping, armature=0.0),
-            actuators=motors, body_z=t / 2, contact=True, extra_world=rod,
+            actuators=motors, body_z=t / 2, timestep=self.PHYSICS_DT, contact=True, extra_world=rod,
         )
 
     # ----------------------------------------------------------------- state

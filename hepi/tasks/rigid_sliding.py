@@ -93,7 +93,8 @@ class RigidSliding(RigidTask):
         )
         return scene_xml(
             self.NAME, shape, slots, k, joints=joints_xml(PLANAR_JOINTS), extra_body=cup,
-            actuators=velocity_actuators(PLANAR_JOINTS), body_z=t / 2,
+            actuators=velocity_actuators(PLANAR_JOINTS, self.PHYSICS_DT), body_z=t / 2,
+            timestep=self.PHYSICS_DT,
         )
 
     # ----------------------------------------------------------------- state
@@ -104,13 +105,13 @@ class RigidSliding(RigidTask):
 
     def lever(self) -> np.ndarray:
         """The yaw rule's lever r [B, 3] (heading unit vector or position relative to the target)."""
-        if self.yaw_rule in ("along", "heading"):
+        if self.options["yaw_rule"] in ("along", "heading"):
             return self.object_rotation()[:, :, 0]
         return self.object_pose()[0] - self.goal_pos
 
     def assisted_vectors(self) -> list[np.ndarray]:
         """The actuator's assisted vectors ([B, 3] each): [goal_heading] or none (paper features)."""
-        return [self.goal_heading] if self.features == "assisted" else []
+        return [self.goal_heading] if self.options["features"] == "assisted" else []
 
     def sample_scenes(self, ids: np.ndarray, rng: np.random.Generator) -> None:
         n = len(ids)
@@ -126,7 +127,7 @@ class RigidSliding(RigidTask):
         v_lin, v2 = action[:, 0, 0], action[:, 0, 1]
         self.ctrl[:, 0] = v_lin[:, 0]
         self.ctrl[:, 1] = v_lin[:, 1]
-        self.ctrl[:, 2] = yaw_rate(v2, self.lever(), self.yaw_rule)
+        self.ctrl[:, 2] = yaw_rate(v2, self.lever(), self.options["yaw_rule"])
 
     # ----------------------------------------------------------------- obs / reward
     def node_features(self):

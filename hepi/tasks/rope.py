@@ -40,12 +40,13 @@ LS_ITERATIONS = 20
 KNN_SOURCES = ("current", "reset")
 
 
-def rope_xml(n_vertices: int, length: float, obstacles: str = "") -> str:
-    """MJCF of a straight rope of ``n_vertices`` along x, centred at the origin, plus ``obstacles``."""
+def rope_xml(n_vertices: int, length: float, timestep: float, obstacles: str = "") -> str:
+    """MJCF of a straight rope of ``n_vertices`` along x, centred at the origin, plus ``obstacles``;
+    physics step ``timestep`` (s, the task's PHYSICS_DT)."""
     spacing = length / (n_vertices - 1)
     return f"""
 <mujoco model="rope">
-  <option timestep="{BatchedTask.PHYSICS_DT}" integrator="discrete" gravity="0 0 0"
+  <option timestep="{timestep:.6g}" integrator="discrete" gravity="0 0 0"
           iterations="{SOLVER_ITERATIONS}" ls_iterations="{LS_ITERATIONS}"/>
   <visual><global offwidth="640" offheight="640"/></visual>
   <asset>
@@ -69,9 +70,9 @@ def rope_xml(n_vertices: int, length: float, obstacles: str = "") -> str:
 </mujoco>"""
 
 
-def build_rope_model(n_vertices: int, length: float, obstacles: str = "") -> mujoco.MjModel:
-    """The rope model with velocity actuators ``g{0,1}{x,y}`` on the two end vertices."""
-    spec = mujoco.MjSpec.from_string(rope_xml(n_vertices, length, obstacles))
+def build_rope_model(n_vertices: int, length: float, timestep: float, obstacles: str = "") -> mujoco.MjModel:
+    """The rope model (see rope_xml) with velocity actuators ``g{0,1}{x,y}`` on the two end vertices."""
+    spec = mujoco.MjSpec.from_string(rope_xml(n_vertices, length, timestep, obstacles))
     for g, body in enumerate((spec.body("rope_0"), spec.body(f"rope_{n_vertices - 1}"))):
         for axis, joint in zip("xy", body.joints, strict=True):
             joint.name = f"g{g}{axis}"
@@ -139,7 +140,7 @@ class RopeTask(BatchedTask):
             obj_edges="knn" if opts["knn_from"] == "current" else "fixed",  # fixed: the reset's kNN
             knn_k=3,
             horizon=cls.HORIZON,
-            dt=cls.DECIMATION * cls.PHYSICS_DT,
+            dt=cls.env_dt(),
             length_scale=cls.LENGTH_SCALE,
         )
 
@@ -148,7 +149,7 @@ class RopeTask(BatchedTask):
         return self.OBSTACLES
 
     def build_models(self) -> list[mujoco.MjModel]:
-        model = build_rope_model(self.N_VERTICES, self.LENGTH, self.obstacles())
+        model = build_rope_model(self.N_VERTICES, self.LENGTH, self.PHYSICS_DT, self.obstacles())
         return [model] * self.num_envs
 
     def setup(self) -> None:
@@ -226,7 +227,8 @@ class RopeTask(BatchedTask):
             critic_scalar.clone(),
             critic_mask.clone(),
         )
-        edges_obj = knn(obj_pos, obj_mask, 3) if self.knn_from == "current" else self._rest_knn.clone()
+        current = self.options["knn_from"] == "current"
+        edges_obj = knn(obj_pos, obj_mask, 3) if current else self._rest_knn.clone()
         return Graph(obj, act, critic, {"obj->obj": edges_obj, "act->act": None, "obj->act": None})
 
     # ------------------------------------------------------------------ shared reward terms

@@ -30,10 +30,10 @@ def _yaw_vector(task, omega: np.ndarray) -> np.ndarray:
 
     lever = task.lever()
     r2 = (lever * lever).sum(-1, keepdims=True)
-    if task.yaw_rule == "along":  # (w / gain) r / |r|^2 . r = w / gain
+    if task.options["yaw_rule"] == "along":  # (w / gain) r / |r|^2 . r = w / gain
         return (omega / YAW_GAINS["along"])[:, None] * lever / r2
     perp = np.stack([-lever[:, 1], lever[:, 0], np.zeros(len(lever))], axis=1)  # z x r
-    return (omega / YAW_GAINS[task.yaw_rule])[:, None] * perp  # r x (z x r) = |r|^2 z
+    return (omega / YAW_GAINS[task.options["yaw_rule"]])[:, None] * perp  # r x (z x r) = |r|^2 z
 
 
 def sliding_policy(task) -> Callable[[Graph], torch.Tensor]:
