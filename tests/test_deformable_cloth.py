@@ -10,6 +10,7 @@ import torch
 
 import hepi
 from hepi.tasks import cloth_hanging as ch
+from hepi.tasks.rotations import euler_to_matrix
 
 torch.set_num_threads(1)
 
@@ -140,7 +141,7 @@ def test_cloth_sample_space_and_determinism():
     assert axis[:, 2].max() > 0.5 and (axis[:, 1] < 0).any()  # yaw over [-pi, pi]
     # the whole scene is turned about the beam's centre: in the beam's frame the cloth is flat in the
     # x-z plane, pitched about its normal, centred at the origin
-    r = ch.euler_to_matrix(*a.hanger_euler.T)  # [B, 3, 3]
+    r = euler_to_matrix(*a.hanger_euler.T)  # [B, 3, 3]
     local = np.einsum("bji,bpj->bpi", r, a.particle_positions() - h[:, None]) + h[:, None]
     assert np.allclose(local[..., 1], 0.0, atol=1e-3)
     assert np.allclose(local.mean(1), 0.0, atol=0.02)

@@ -12,6 +12,7 @@ import hepi
 from hepi.tasks import rope_closing as rc
 from hepi.tasks import rope_shaping as rs
 from hepi.tasks.lasa import lasa_demo, w_target
+from hepi.tasks.rotations import rotation_2d
 
 torch.set_num_threads(1)
 
@@ -147,7 +148,7 @@ def test_rope_closing_sample_space_and_determinism():
     yaw = np.arctan2(d[:, 1], d[:, 0])
     assert np.all(np.abs(yaw) <= rc.ROPE_YAW_RANGE + 1e-3)
     assert np.abs(yaw).max() > 0.6 * rc.ROPE_YAW_RANGE  # the range is used, not a point
-    rel = np.einsum("bji,bj->bi", rs.rotation_2d(yaw), a.cylinder_centre() - pos.mean(1))  # rope frame
+    rel = np.einsum("bji,bj->bi", rotation_2d(yaw), a.cylinder_centre() - pos.mean(1))  # rope frame
     rel[:, 1] -= rc.CYLINDER_OFFSET
     assert np.all(np.abs(rel) <= rc.CYLINDER_XY_RANGE + 1e-2)
     assert np.abs(rel).max() > 0.4
@@ -232,7 +233,7 @@ def test_rope_shaping_graph_and_reward(shaping):
     set_rope(shaping, 0, target[0])  # exactly the W
     set_rope(shaping, 1, target[1] + np.array([3.0, -2.0]))  # the W, translated
     yaw = shaping.target_yaw[2] + 0.5
-    set_rope(shaping, 2, np.einsum("ij,nj->ni", rs.rotation_2d(np.array(yaw)), shaping.W))  # rotated
+    set_rope(shaping, 2, np.einsum("ij,nj->ni", rotation_2d(np.array(yaw)), shaping.W))  # rotated
     err = shaping.shape_error()
     assert err[0] == pytest.approx(0.0, abs=1e-8) and err[1] == pytest.approx(0.0, abs=1e-8)
     ref = ((descriptor_reference(shaping.rope_positions()[2]) - descriptor_reference(target[2])) ** 2).sum()

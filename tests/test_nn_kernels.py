@@ -149,13 +149,13 @@ def _knn_neighbourhood(B: int, N: int, K: int, g: torch.Generator):
 
 
 def _poly(nbr, grid):
-    from hepi.nn.ponita import pair_invariants, polynomial_features
+    from hepi.nn.geometry import pair_invariants, polynomial_features
 
     return polynomial_features(pair_invariants(nbr.rel, grid.to(nbr.rel.dtype), 2), 2)
 
 
 def test_circle_grids_of_even_size_hold_each_orientation_and_its_negation_exactly():
-    from hepi.nn.ponita import antipodal, orientation_grid
+    from hepi.nn.geometry import antipodal, orientation_grid
 
     assert all(antipodal(orientation_grid("circle", n)) for n in (2, 4, 8, 16, 24))
     assert not antipodal(orientation_grid("circle", 7))
@@ -163,7 +163,7 @@ def test_circle_grids_of_even_size_hold_each_orientation_and_its_negation_exactl
 
 
 def test_reverse_pairs_map_every_edge_to_a_canonical_kernel_row_with_equal_invariants():
-    from hepi.nn.ponita import orientation_grid, reverse_pairs
+    from hepi.nn.geometry import orientation_grid, reverse_pairs
 
     g = torch.Generator().manual_seed(5)
     B, N, K, O = 7, 9, 3, 8
@@ -187,7 +187,7 @@ def test_reverse_pairs_map_every_edge_to_a_canonical_kernel_row_with_equal_invar
 
 @pytest.mark.parametrize("degree", (1, 2, 3))
 def test_planar_frames_turn_edge_monomials_into_the_invariants_at_every_orientation(degree):
-    from hepi.nn.ponita import orientation_grid, pair_invariants, planar_frames, polynomial_features
+    from hepi.nn.geometry import orientation_grid, pair_invariants, planar_frames, polynomial_features
 
     g = torch.Generator().manual_seed(7)
     rel = torch.randn(4, 5, 3, generator=g, dtype=D64)
@@ -204,7 +204,7 @@ def test_planar_frames_turn_edge_monomials_into_the_invariants_at_every_orientat
 @pytest.mark.parametrize(("per_edge", "share"), ((False, True), (True, True), (True, False)))
 def test_spatial_conv_with_reverse_pairs_matches_plain_autograd(block_rows, per_edge, share, monkeypatch):
     """Shared reverse kernels and/or the invariants per edge (frames) instead of per edge-orientation row."""
-    from hepi.nn.ponita import orientation_grid, planar_frames, polynomial_features, reverse_pairs
+    from hepi.nn.geometry import orientation_grid, planar_frames, polynomial_features, reverse_pairs
 
     monkeypatch.setattr(kernels, "BLOCK_ROWS", block_rows)
     g = torch.Generator().manual_seed(6)

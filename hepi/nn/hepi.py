@@ -15,9 +15,10 @@ from __future__ import annotations
 from torch import Tensor, nn
 
 from hepi.graph import Graph
+from hepi.nn.geometry import orientation_grid
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, nearest_obj, obj_edges
-from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, orientation_grid, readout
+from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, readout
 from hepi.spec import TaskSpec
 
 

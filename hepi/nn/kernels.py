@@ -137,7 +137,7 @@ class SpatialConv(Function):
     w1 [R H, P], b1 [R H] (the first layer of all R at once), w2 [D, H], b2 [D], wk [C, D];
     x [B, Ns, O, C]; idx [B, Nd, K] long indices into x (Ns = a zero row; ``valid`` None), or
     None = complete (K = Ns, ``valid`` [B, Nd, K] float). ``compute``: see the module docstring.
-    ``pairs``: a hepi.nn.ponita.ReversePairs of idx (kernels evaluated on its canonical rows only).
+    ``pairs``: a hepi.nn.geometry.ReversePairs of idx (kernels evaluated on its canonical rows only).
     Saves only its inputs.
     """
 
@@ -489,7 +489,7 @@ def spatial_conv(poly: Tensor, embed: torch.nn.Sequential, kernel: torch.nn.Line
     """See SpatialConv: ``embed`` = (Linear, GELU, Linear, GELU), ``kernel`` the bias-free Linear.
 
     ``valid`` is used only for complete neighbourhoods (idx None); ``pairs`` only with idx.
-    ``frame`` T [O, P, P] (hepi.nn.ponita.planar_frames): poly [B, Nd, K, 1, P] holds one row per
+    ``frame`` T [O, P, P] (hepi.nn.geometry.planar_frames): poly [B, Nd, K, 1, P] holds one row per
     edge and the first layer at orientation o is W1 T[o].
     """
     first, second = embed[0], embed[2]

@@ -35,6 +35,7 @@ from hepi.graph import Graph, NodeSet
 from hepi.spec import TaskSpec
 from hepi.tasks.base import BatchedTask
 from hepi.tasks.mjcf import add_velocity_actuator, fmt
+from hepi.tasks.rotations import euler_to_matrix, matrix_to_quat
 
 GRID = 16  # vertices per side
 SIZE = 1.0  # m, side length
@@ -141,25 +142,6 @@ def cloth_model(mesh: dict[str, np.ndarray], timestep: float) -> mujoco.MjModel:
     model = spec.compile()
     model.dof_damping[:] = VERTEX_DAMPING
     return model
-
-
-def euler_to_matrix(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """[n] angles (rad) -> [n, 3, 3] rotation matrices Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    one, zero = np.ones_like(roll), np.zeros_like(roll)
-    rx = np.stack([one, zero, zero, zero, cr, -sr, zero, sr, cr], -1).reshape(-1, 3, 3)
-    ry = np.stack([cp, zero, sp, zero, one, zero, -sp, zero, cp], -1).reshape(-1, 3, 3)
-    rz = np.stack([cy, -sy, zero, sy, cy, zero, zero, zero, one], -1).reshape(-1, 3, 3)
-    return rz @ ry @ rx
-
-
-def matrix_to_quat(r: np.ndarray) -> np.ndarray:
-    """[n, 3, 3] rotation matrices -> [n, 4] unit quaternions (w, x, y, z)."""
-    quat = np.zeros((r.shape[0], 4))
-    for i in range(r.shape[0]):  # at reset only, a handful of envs
-        mujoco.mju_mat2Quat(quat[i], r[i].ravel())
-    return quat
 
 
 class ClothHanging(BatchedTask):

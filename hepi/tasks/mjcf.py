@@ -63,7 +63,7 @@ def piece_geoms(
     """Assets and geoms for convex pieces padded to ``slots`` geoms.
 
     Returns (assets, geoms) XML strings; real pieces get ``geom_attrs``, padding ``pad_attrs``
-    (which must never collide with anything; see ``hepi.tasks.rigid.PAD_COLLIDER``).
+    (which must never collide with anything; see ``hepi.tasks.rigid_mjcf.PAD_COLLIDER``).
     """
     if len(pieces) > slots:
         raise ValueError(f"{len(pieces)} pieces do not fit {slots} geom slots")

@@ -1,9 +1,9 @@
-"""What the four rigid-object tasks share: shapes per env, keypoint observations, rotations.
+"""What the four rigid-object tasks share: shapes per env, keypoint observations, the target pose.
 
 Shapes are spread over the envs in equal contiguous blocks (env i gets shape
 ``shapes[i * S // B]``). Each shape gets its own MjModel compiled from one template whose geom
-slots are padded to the subset's largest piece count (see :mod:`hepi.tasks.mjcf`), so one
-``Batch`` runs them all through ``set_models``.
+slots are padded to the subset's largest piece count (see :mod:`hepi.tasks.mjcf`; the scene's
+MJCF is :mod:`hepi.tasks.rigid_mjcf`), so one ``Batch`` runs them all through ``set_models``.
 
 Observation (all positions in the env frame, 2D tasks with z = 0):
   obj nodes: the shape's keypoints moved by the object pose, padded to the subset's largest
@@ -29,177 +29,13 @@ from hepi.graph import Graph, NodeSet, knn
 from hepi.spec import TaskSpec
 from hepi.tasks import shapes as shapes_mod
 from hepi.tasks.base import BatchedTask
-from hepi.tasks.mjcf import fmt, piece_geoms, polygon_inertia
+from hepi.tasks.rotations import quat_diff, quat_to_mat, rigid_transform
 
-OBJECT_MASS = 1.0  # kg, every shape (uniform density prism)
-KV_LINEAR = 1000.0  # N s/m, velocity-actuator gain of the linear joints
-YAW_ARMATURE = 0.05  # kg m^2, rotor inertia on the yaw hinge (dominates the shape's own inertia)
-KV_YAW = 50.0  # N m s/rad
 SUCCESS_POS = 0.05  # m
 SUCCESS_ANGLE = 0.2  # rad
-OBJECT_RGBA = "0.85 0.45 0.15 1"
-GHOST_RGBA = "0.2 0.8 0.3 0.35"
 TYPE_SCALARS = ("type_obj", "type_act")
-NO_CONTACT = 'contype="0" conaffinity="0"'
-PAD_GEOM = f'{NO_CONTACT} rgba="0 0 0 0" mass="0"'
-# Padding slots of a colliding geom set: MuJoCo's bounding-volume tree (MjData) counts every geom
-# with a non-zero contype or conaffinity, so these keep contype 2 but match nothing (conaffinity 0,
-# real geoms use contype = conaffinity = 1).
-PAD_COLLIDER = 'contype="2" conaffinity="0" rgba="0 0 0 0" mass="0"'
-PLANAR_JOINTS = (("x", "slide", "1 0 0"), ("y", "slide", "0 1 0"), ("yaw", "hinge", "0 0 1"))
-SPATIAL_JOINTS = (*PLANAR_JOINTS[:2], ("z", "slide", "0 0 1"), PLANAR_JOINTS[2])
 
 
-# ------------------------------------------------------------------------- MJCF scene
-def joints_xml(joints, damping=None, armature: float = YAW_ARMATURE) -> str:
-    """Slide/hinge joints (name, type, axis); hinges carry ``armature`` (kg m^2); ``damping`` is
-    one value per joint (N s/m or N m s/rad) or None."""
-    damping = damping if damping is not None else [0.0] * len(joints)
-    out = []
-    for (name, kind, axis), damp in zip(joints, damping, strict=True):
-        arm = f' armature="{armature}"' if kind == "hinge" else ""
-        out.append(f'<joint name="{name}" type="{kind}" axis="{axis}" damping="{damp:.6g}"{arm}/>')
-    return "".join(out)
-
-
-def velocity_actuators(joints, timestep: float, force: float | None = None,
-                       torque: float | None = None) -> str:
-    """Velocity actuators (KV_LINEAR / KV_YAW) on the joints, optionally force-limited.
-
-    A limited servo's gain is capped at the deadbeat gain m / dt (OBJECT_MASS, or YAW_ARMATURE, over
-    the physics step ``timestep``, s). MuJoCo's implicit actuator damping does not act on a clamped
-    force, so with a larger gain one saturated step changes the velocity by more than the unclamped
-    band limit / kv, and the velocity cycles around the command (insertion's yaw at kv 50: 0 / -0.36
-    rad/s for a -0.27 command, x at kv 1000: 0.2 / 0.4 m/s for 0.3).
-    """
-    out = []
-    for name, kind, _ in joints:
-        hinge = kind == "hinge"
-        limit = torque if hinge else force
-        kv, rng = KV_YAW if hinge else KV_LINEAR, ""
-        if limit:
-            kv = min(kv, (YAW_ARMATURE if hinge else OBJECT_MASS) / timestep)
-            rng = f' forcelimited="true" forcerange="{-limit} {limit}"'
-        out.append(f'<velocity joint="{name}" kv="{kv:.6g}"{rng}/>')
-    return "".join(out)
-
-
-def scene_xml(name: str, shape, slots: int, k: int, joints: str, actuators: str, body_z: float,
-              timestep: float, contact: bool = False, extra_body: str = "", extra_world: str = "",
-              extra_assets: str = "", extra: str = "", floor_z: float = 0.0) -> str:
-    """MJCF of one env: floor, the object (its pieces padded to ``slots`` geoms of ``k``-gon
-    prisms) on ``joints`` at height ``body_z``, the target ghost (mocap body 0), plus extras;
-    physics step ``timestep`` (s, the task's PHYSICS_DT).
-
-    ``contact`` lets the object's pieces collide (contype/conaffinity 1); without it collisions
-    are disabled model-wide. ``extra_body`` goes into the object body, ``extra`` into <mujoco>
-    (e.g. <equality>); the floor (visual only) sits at ``floor_z``.
-    """
-    t = shape.thickness
-    obj_attrs = f'rgba="{OBJECT_RGBA}" ' + ('contype="1" conaffinity="1"' if contact else NO_CONTACT)
-    pad = PAD_COLLIDER if contact else PAD_GEOM
-    assets, geoms = piece_geoms("obj", shape.pieces, slots, k, -t / 2, t / 2, obj_attrs, pad)
-    g_assets, g_geoms = piece_geoms(
-        "goal", shape.pieces, slots, k, -t / 2, t / 2, f'rgba="{GHOST_RGBA}" {NO_CONTACT}', PAD_GEOM
-    )
-    inertia = polygon_inertia(shape.outline, OBJECT_MASS, t)
-    flag = "" if contact else '<flag contact="disable"/>'
-    return f"""<mujoco model="{name}">
-<compiler angle="radian"/>
-<option timestep="{timestep:.6g}" integrator="implicitfast" gravity="0 0 0">{flag}</option>
-<visual><global offwidth="640" offheight="480"/>
-<headlight ambient="0.35 0.35 0.35" diffuse="0.35 0.35 0.35" specular="0.05 0.05 0.05"/></visual>
-<asset>{assets}{g_assets}{extra_assets}
-<texture name="grid" type="2d" builtin="checker" rgb1=".9 .9 .9" rgb2=".8 .8 .8" width="64" height="64"/>
-<material name="grid" texture="grid" texrepeat="8 8"/></asset>
-<worldbody>
-<light pos="1 -1 4" dir="-0.25 0.25 -1" directional="true" diffuse="0.45 0.45 0.45" castshadow="false"/>
-<geom name="floor" type="plane" size="2 2 0.05" pos="0 0 {floor_z}" material="grid" {NO_CONTACT}/>
-<body name="target" mocap="true" pos="0 0 {body_z}">{g_geoms}</body>
-<body name="object" pos="0 0 {body_z}">
-{joints}
-<inertial pos="0 0 0" mass="{OBJECT_MASS}" fullinertia="{fmt(inertia)}"/>
-{geoms}{extra_body}
-</body>
-{extra_world}
-</worldbody>
-<actuator>{actuators}</actuator>
-{extra}
-</mujoco>"""
-
-
-# ------------------------------------------------------------------------- rotations
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of quaternions [..., 4] (w, x, y, z)."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def quat_diff(q: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
-    """Rotation angle (rad, in [0, pi]) of q * conj(q_goal); quaternions [..., 4]."""
-    d = quat_mul(q, quat_conj(q_goal))
-    return 2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0]))
-
-
-def axis_angle_quat(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Quaternions [..., 4] of rotations by ``angle`` [...] about unit ``axis`` [..., 3] or [3]."""
-    half = 0.5 * np.asarray(angle)[..., None]
-    return np.concatenate([np.cos(half), np.sin(half) * axis], axis=-1)
-
-
-def yaw_quat(yaw: np.ndarray) -> np.ndarray:
-    return axis_angle_quat(np.array([0.0, 0.0, 1.0]), yaw)
-
-
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices [..., 3, 3] of unit quaternions [..., 4]."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ],
-        axis=-1,
-    ).reshape(*q.shape[:-1], 3, 3)
-
-
-def quat_rotvec(q: np.ndarray) -> np.ndarray:
-    """Rotation vectors [..., 3] (axis * angle, angle in [0, pi]) of unit quaternions."""
-    q = np.where(q[..., :1] < 0, -q, q)
-    s = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(s, q[..., :1])
-    scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-12), 2.0)
-    return q[..., 1:] * scale
-
-
-def rigid_transform(points: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    """Body-frame points [B, N, 3] (float32) moved by poses pos [B, 3], quat [B, 4] -> float32."""
-    rot_t = quat_to_mat(quat).astype(np.float32).transpose(0, 2, 1)
-    out = np.matmul(points, rot_t)
-    out += pos[:, None].astype(np.float32)
-    return out
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-# ------------------------------------------------------------------------- the task base
 class RigidTask(BatchedTask):
     """A rigid task: one shape per env, keypoint obs, target pose, R_goal / R_rot terms.
 

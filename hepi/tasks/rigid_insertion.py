@@ -22,17 +22,10 @@ from __future__ import annotations
 import numpy as np
 
 from hepi.tasks.mjcf import piece_geoms
-from hepi.tasks.rigid import (
-    PAD_COLLIDER,
-    SPATIAL_JOINTS,
-    SUCCESS_ANGLE,
-    SUCCESS_POS,
-    joints_xml,
-    scene_xml,
-    velocity_actuators,
-    yaw_quat,
-)
+from hepi.tasks.rigid import SUCCESS_ANGLE, SUCCESS_POS
+from hepi.tasks.rigid_mjcf import PAD_COLLIDER, SPATIAL_JOINTS, joints_xml, scene_xml, velocity_actuators
 from hepi.tasks.rigid_sliding import RigidSliding, yaw_rate
+from hepi.tasks.rotations import yaw_quat
 from hepi.tasks.shapes import INSERTION_SHAPES
 
 SAMPLE_XY = 1.0  # m, start x, y uniform in [-SAMPLE_XY, SAMPLE_XY]

@@ -19,14 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from hepi.tasks.rigid import (
-    NO_CONTACT,
-    RigidTask,
-    axis_angle_quat,
-    quat_mul,
-    quat_to_mat,
-    scene_xml,
-)
+from hepi.tasks.rigid import RigidTask
+from hepi.tasks.rigid_mjcf import NO_CONTACT, scene_xml
+from hepi.tasks.rotations import axis_angle_quat, quat_mul, quat_to_mat
 from hepi.tasks.shapes import INSERTION_SHAPES
 
 GRIP = 0.05  # m, actuators hold the object at +-GRIP along its body y axis

@@ -17,15 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from hepi.tasks.mjcf import polygon_inertia
-from hepi.tasks.rigid import (
-    KV_LINEAR,
-    OBJECT_MASS,
-    PLANAR_JOINTS,
-    RigidTask,
-    joints_xml,
-    scene_xml,
-    yaw_quat,
-)
+from hepi.tasks.rigid import RigidTask
+from hepi.tasks.rigid_mjcf import KV_LINEAR, OBJECT_MASS, PLANAR_JOINTS, joints_xml, scene_xml
+from hepi.tasks.rotations import yaw_quat
 from hepi.tasks.shapes import SHAPES
 
 SAMPLE_XY = 0.5  # m, object start x, y uniform in [-SAMPLE_XY, SAMPLE_XY]

@@ -30,15 +30,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from hepi.tasks.rigid import (
-    NO_CONTACT,
-    PLANAR_JOINTS,
-    RigidTask,
-    joints_xml,
-    scene_xml,
-    velocity_actuators,
-    yaw_quat,
-)
+from hepi.tasks.rigid import RigidTask
+from hepi.tasks.rigid_mjcf import NO_CONTACT, PLANAR_JOINTS, joints_xml, scene_xml, velocity_actuators
+from hepi.tasks.rotations import yaw_quat
 from hepi.tasks.shapes import SHAPES
 
 SAMPLE_XY = 1.0  # object start x, y uniform in [-SAMPLE_XY, SAMPLE_XY] (m)

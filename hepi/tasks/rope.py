@@ -24,6 +24,7 @@ from hepi.graph import Graph, NodeSet, knn
 from hepi.spec import TaskSpec
 from hepi.tasks.base import BatchedTask
 from hepi.tasks.mjcf import add_velocity_actuator
+from hepi.tasks.rotations import rotation_2d
 
 ROPE_RADIUS = 0.025  # m, capsule radius of the rope's edges
 ROPE_MASS = 1.0  # kg, total (spread evenly over the vertices)
@@ -80,12 +81,6 @@ def build_rope_model(n_vertices: int, length: float, timestep: float, obstacles:
     model = spec.compile()
     model.dof_damping[:] = VERTEX_DAMPING
     return model
-
-
-def rotation_2d(yaw: np.ndarray) -> np.ndarray:
-    """[...] angles (rad) -> [..., 2, 2] rotation matrices."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
 def to_3d(xy: np.ndarray) -> np.ndarray:

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hepi.tasks.rope import RopeTask, rotation_2d
+from hepi.tasks.rope import RopeTask
+from hepi.tasks.rotations import rotation_2d
 
 CYLINDER_RADIUS = 0.4  # m
 CYLINDER_HALF_HEIGHT = 0.2  # m

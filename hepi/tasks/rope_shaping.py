@@ -16,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from hepi.tasks.lasa import w_target
-from hepi.tasks.rope import RopeTask, rotation_2d
+from hepi.tasks.rope import RopeTask
+from hepi.tasks.rotations import rotation_2d
 
 N_VERTICES = 80
 LENGTH = 10.0  # m

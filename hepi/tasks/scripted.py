@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from hepi.graph import Graph
-from hepi.tasks.rigid import quat_conj, quat_mul, quat_rotvec, quat_to_mat, wrap_angle
+from hepi.tasks.rotations import quat_conj, quat_mul, quat_rotvec, quat_to_mat, wrap_angle
 
 K_POS = 4.0  # 1/s, proportional gain on position error
 K_YAW = 4.0  # 1/s, proportional gain on yaw error
@@ -137,7 +137,7 @@ def pushing_policy(task) -> Callable[[Graph], torch.Tensor]:
     when needed), then moves with the object's material point under it along the planned motion,
     and backs off once the errors are within PUSH_SETTLE."""
     from hepi.tasks.mjcf import polygon_inertia
-    from hepi.tasks.rigid import OBJECT_MASS
+    from hepi.tasks.rigid_mjcf import OBJECT_MASS
     from hepi.tasks.rigid_pushing import ROD_RADIUS
 
     gyration = np.array([polygon_inertia(s.outline, OBJECT_MASS, s.thickness)[2] / OBJECT_MASS
