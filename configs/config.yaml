@@ -6,9 +6,9 @@ defaults:
   - algo: trpl
   - _self_
   - preset: paper
-  # per-task values of the preset (configs/preset/<preset>/<task>.yaml), when there are any
+  # per-task values of the preset (configs/preset_task/<preset>/<task>.yaml), when there are any
   - optional preset_task@_global_: ${preset}/${task}
-  # per-model values of the preset (configs/preset_model/<preset>/<model>.yaml)
+  # per-model values of the preset (configs/preset_model/<preset>/<model>.yaml), when there are any
   - optional preset_model@_global_: ${preset}/${model}
 
 seed: 0

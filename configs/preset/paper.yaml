@@ -1,2 +1,2 @@
 # @package _global_
-# The paper's appendix tables; per-task values in preset/paper/<task>.yaml.
+# The paper's appendix tables; per-task values in preset_task/paper/<task>.yaml.
