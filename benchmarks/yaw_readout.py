@@ -8,10 +8,11 @@ nodes' d_target vectors. Two choices are crossed, each as a ratio in one run:
 * the length unit of edge offsets (``TaskSpec.length_scale``): 1 m or the rigid tasks' 0.1 m;
 * the yaw rule: "along" (target v2 = sin(err) * heading) or "heading" (v2 = sin(err) * z x heading).
 
-Writes benchmarks/results/yaw_readout.json: the mean squared error (relative to the target's
-variance) after each block of Adam steps, per configuration.
+Writes benchmarks/results/yaw_readout[-<task>].json: the mean squared error (relative to the
+target's variance) after each block of Adam steps, per configuration. ``--task rigid-insertion``
+runs the same probe on insertion (3D HEPi, hemisphere grid, eight shapes).
 
-    python benchmarks/yaw_readout.py [--steps 300] [--scenes 512]
+    python benchmarks/yaw_readout.py [--task rigid-sliding] [--steps 300] [--scenes 512]
 """
 
 from __future__ import annotations
@@ -29,15 +30,17 @@ import hepi
 from hepi.nn import make_policy
 from hepi.rl.normalize import VecNormalizer
 
-OUT = Path(__file__).parent / "results" / "yaw_readout.json"
+RESULTS = Path(__file__).parent / "results"
+YAW_QPOS = {"rigid-sliding": 2, "rigid-insertion": 3}  # the yaw hinge's qpos index
 
 
 def targets(task, rule: str) -> torch.Tensor:
     """[B, 2] the v2 whose yaw rule gives gain * sin(goal yaw - yaw)."""
-    yaw = task.qpos[:, 2]
+    yaw = task.qpos[:, YAW_QPOS[task.NAME]]
     err = np.sin(np.arctan2(task.goal_heading[:, 1], task.goal_heading[:, 0]) - yaw)
-    lever = task.lever()[:, :2]
-    direction = lever if rule == "along" else np.stack([-lever[:, 1], lever[:, 0]], 1)
+    lever = task.lever()
+    across = np.stack([-lever[:, 1], lever[:, 0], np.zeros(len(lever))], 1)  # z x heading
+    direction = (lever if rule == "along" else across)[:, : task.spec.dim]
     return torch.tensor(err[:, None] * direction, dtype=torch.float32)
 
 
@@ -67,12 +70,13 @@ def probe(task, obs, rule: str, length_scale: float, steps: int, every: int, see
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", default="rigid-sliding", choices=sorted(YAW_QPOS))
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--every", type=int, default=50)
     parser.add_argument("--scenes", type=int, default=512)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    task = hepi.make("rigid-sliding", args.scenes, seed=0, nthread=1)
+    task = hepi.make(args.task, args.scenes, seed=0, nthread=1)
     obs = task.reset()
     results = []
     for rule in ("along", "heading"):
@@ -83,11 +87,12 @@ def main() -> None:
                             "seconds": time.perf_counter() - start})
             print(f"rule {rule:8s} length_scale {scale:4.2f}: relative MSE every {args.every} steps "
                   + " ".join(f"{v:.3f}" for v in curve), flush=True)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps({"steps": args.steps, "every": args.every, "scenes": args.scenes,
-                               "model": "hepi ori_dim 8 hidden 32", "features": "paper",
-                               "results": results}, indent=2) + "\n")
-    print(f"wrote {OUT}")
+    out = RESULTS / ("yaw_readout.json" if args.task == "rigid-sliding" else f"yaw_readout-{args.task}.json")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    summary = {"task": args.task, "steps": args.steps, "every": args.every, "scenes": args.scenes,
+               "model": "hepi ori_dim 8 hidden 32", "features": "paper", "results": results}
+    out.write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":
