@@ -22,10 +22,22 @@ import yaml
 
 import hepi
 from hepi.eval.noise import add_observation_noise, parse_noise
-from hepi.rl.checkpoint import CHECKPOINTS, load_policy
+from hepi.rl.checkpoint import CHECKPOINTS, PolicyCheckpoint, load_policy
 from hepi.rl.episodes import run_episodes
 
 EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
+
+
+def open_run(prog: str, run_dir: Path, which: str) -> PolicyCheckpoint | None:
+    """The run's policy for a command line ``prog``, or None after one line on stderr saying what
+    is missing (no traceback); the run's torch threads applied."""
+    try:
+        run = load_policy(run_dir, which)
+    except FileNotFoundError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return None
+    run.use_threads()
+    return run
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,12 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--noise", nargs="+", default=[], metavar="KEY=STD",
                         help="observation noise before normalization: pos=STD (m) and/or vel=STD (m/s)")
     args = parser.parse_args(argv)
-    try:
-        run = load_policy(args.run_dir, args.checkpoint)
-    except FileNotFoundError as exc:
-        print(f"hepi eval: {exc}", file=sys.stderr)
+    run = open_run("hepi eval", args.run_dir, args.checkpoint)
+    if run is None:
         return 2
-    run.use_threads()
     try:
         noise = parse_noise(args.noise)
     except ValueError as exc:

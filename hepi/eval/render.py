@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -26,7 +25,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 import hepi  # noqa: E402
-from hepi.rl.checkpoint import CHECKPOINTS, load_policy  # noqa: E402
+from hepi.eval.evaluate import open_run  # noqa: E402
+from hepi.rl.checkpoint import CHECKPOINTS  # noqa: E402
 
 # default camera per task dimension (a task may set RENDER_CAMERA):
 # (distance m, elevation deg, azimuth deg, lookat)
@@ -148,12 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     import imageio.v2 as imageio
 
     if args.run is not None:
-        try:
-            run = load_policy(args.run, args.checkpoint)
-        except FileNotFoundError as exc:
-            print(f"hepi render: {exc}", file=sys.stderr)
+        run = open_run("hepi render", args.run, args.checkpoint)
+        if run is None:
             return 2
-        run.use_threads()
         task = hepi.make(run.task_id, num_envs=args.num_envs, seed=args.seed, **run.task_options)
         policy = run.act
     elif args.task is None:
