@@ -1,4 +1,4 @@
-# HEPi at CPU size: a forward + backward of 1000 graphs at the paper's size takes ~1 s on 2 cores.
+# hepi-attention at CPU size (the size of the cpu preset's HEPi: ori_dim 8, hidden 32), so models compare at one size.
 model:
   options:
     ori_dim: 8
