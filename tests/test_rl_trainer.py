@@ -45,6 +45,16 @@ def full_run(tmp_path_factory):
     return trainer, run_dir
 
 
+def test_run_records_the_task_as_trained(full_run):
+    """task.json: the resolved options (the code's defaults filled in) and the feature names."""
+    full, run_dir = full_run
+    record = json.loads((run_dir / "task.json").read_text())
+    assert record["options"]["features"] == "paper" and record["options"]["yaw_rule"] == "along"
+    assert record["options"]["shapes"] == list(full.task.options["shapes"])
+    assert len(record["options"]["shapes"]) == 10
+    assert record["act_vec"] == list(full.spec.act_vec) and "goal_heading" not in record["act_vec"]
+
+
 def test_interrupted_and_resumed_run_matches_uninterrupted(full_run, tmp_path):
     full, full_dir = full_run
     run_dir = tmp_path / "cut"

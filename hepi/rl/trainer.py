@@ -3,13 +3,14 @@ PPO or TRPL policy objective and a clipped value loss, periodic evaluation on fi
 checkpoints that resume exactly, JSONL + TensorBoard logs and a progress bar.
 
 The configuration is a plain dict (from Hydra, see ``configs/``) with the keys of
-``configs/config.yaml``. A run lives in one directory: ``config.yaml``, ``last.pt`` (resumable),
-``best.pt`` (best evaluation success rate, ties broken by return), ``log.jsonl``, ``tb/``.
+``configs/config.yaml``. A run lives in one directory: ``config.yaml``, ``task.json`` (the task's
+resolved options - features, shapes, yaw rule, ... with the code's defaults filled in - and its
+feature names: what the benchmark was), ``last.pt`` (resumable), ``best.pt`` (best evaluation
+success rate, ties broken by return), ``log.jsonl``, ``tb/``.
 
 Each iteration collects ``rollout_steps`` (a multiple of the horizon) steps of ``num_envs`` envs,
 so iterations end at episode boundaries, where the task has just drawn new scenes. The
-checkpoint stores the task's RNG state from just before that last step's automatic reset, and
-a resumed run replays the reset from it.
+checkpoint stores the task's state there (``task.get_state()``), and a resumed run restores it.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import copy
 import ctypes
 import inspect
+import json
 import math
 import shlex
 import time
@@ -287,6 +289,14 @@ class Trainer:
         checkpoint.save(self.run_dir / f"{name}.pt", state or self.state_dict())
 
     # ------------------------------------------------------------------ the loop
+    def task_record(self) -> dict[str, Any]:
+        """The task as trained: id, resolved options (defaults filled in) and feature names."""
+        options = {k: list(v) if isinstance(v, tuple) else v for k, v in self.task.options.items()}
+        spec = self.spec
+        return {"task": spec.name, "options": options, "obj_vec": list(spec.obj_vec),
+                "act_vec": list(spec.act_vec), "act_scalar": list(spec.act_scalar),
+                "length_scale": spec.length_scale}
+
     def train(self) -> dict[str, float]:
         """Train until ``total_frames`` (or ``max_minutes`` of wall-clock); returns the last scalars.
 
@@ -297,6 +307,7 @@ class Trainer:
             raise ValueError("run_dir is needed to train (checkpoints and logs)")
         self.run_dir.mkdir(parents=True, exist_ok=True)
         (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg))
+        (self.run_dir / "task.json").write_text(json.dumps(self.task_record(), indent=2) + "\n")
         logger = Logger(self.run_dir, tensorboard=self.cfg.get("tensorboard", True))
         logger.truncate(self.frames)  # a resumed run rewrites what followed its checkpoint
         self._snapshot = self.state_dict()

@@ -1,0 +1,91 @@
+"""Summaries of learning runs for docs/RESULTS.md: one row per run directory.
+
+    python scripts/learning_summary.py RUN_DIR... [--eval eval-200.json] [--target 0.8] \
+        [--out benchmarks/results/learning.json]
+
+Per run: task, model, algo, seed, the task options that define the benchmark (features, yaw rule,
+shapes), the budget, frames and frames/s, the first evaluation at or above ``--target`` success
+(frames, wall-clock minutes), the best and last evaluation success, and the final ``hepi eval``
+(``--eval``, a file in the run directory) when there is one. Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from hepi.rl.logger import read_log
+from hepi.tasks.registry import task_class
+
+
+def summarize(run_dir: Path, eval_name: str, target: float) -> dict:
+    cfg = OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"))
+    rows = read_log(run_dir)
+    evals = [r for r in rows if r.get("eval/success_rate") is not None]
+    record = run_dir / "task.json"  # the options as trained (older runs: the final evaluation's)
+    final = run_dir / eval_name
+    if record.is_file():
+        options = json.loads(record.read_text())["options"]
+    elif final.is_file():
+        options = json.loads(final.read_text())["task_options"]
+    else:
+        options = task_class(cfg["task"]["id"]).resolve_options(**(cfg["task"].get("options") or {}))
+    first = next((r for r in evals if r["eval/success_rate"] >= target), None)
+    last = rows[-1]
+    out = {
+        "run": run_dir.name, "task": cfg["task"]["id"], "model": cfg["model"]["name"],
+        "algo": cfg["algo"]["name"], "seed": cfg["seed"],
+        "options": {k: list(v) if isinstance(v, tuple) else v for k, v in options.items()},
+        "max_minutes": cfg.get("max_minutes"), "frames": last["frames"],
+        "wall_minutes": last["time/wall_s"] / 60, "fps": last["frames"] / last["time/train_s"],
+        "target": target,
+        "first_at_target": None if first is None else {"frames": first["frames"],
+                                                       "minutes": first["time/wall_s"] / 60},
+        "eval_best_success": max(r["eval/success_rate"] for r in evals) if evals else None,
+        "eval_last_success": evals[-1]["eval/success_rate"] if evals else None,
+        "eval_points": len(evals),
+    }
+    if final.is_file():
+        e = json.loads(final.read_text())
+        keys = ("success_rate", "return_mean", "return_std", "num_episodes", "frames", "checkpoint")
+        out["final_eval"] = {k: e[k] for k in keys}
+        out["final_eval"]["options"] = e.get("task_options")
+    return out
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = ["| run | features | yaw rule | shapes | budget (min) | frames | frames/s | first eval >= target "
+             "(frames, min) | final eval: success / return |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        o, f = r["options"], r.get("final_eval")
+        first = r["first_at_target"]
+        final = "-" if f is None else (f"{f['success_rate']:.3f} / {f['return_mean']:.3f} "
+                                       f"({f['num_episodes']} scenes)")
+        lines.append(
+            f"| {r['task']} {r['model']} + {r['algo']} seed {r['seed']} | {o.get('features')} | "
+            f"{o.get('yaw_rule', '-')} | {len(o.get('shapes') or []) or '-'} | {r['max_minutes']} | "
+            f"{r['frames']:,} | {r['fps']:.0f} | "
+            + ("none" if first is None else f"{first['frames']:,}, {first['minutes']:.1f}") + " | "
+            + f"{final} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--eval", default="eval-200.json", help="the final evaluation's file in each run")
+    parser.add_argument("--target", type=float, default=0.8)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    rows = [summarize(d, args.eval, args.target) for d in args.runs]
+    print(markdown(rows))
+    if args.out:
+        args.out.write_text(json.dumps(rows, indent=2) + "\n")
+        print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
