@@ -19,7 +19,7 @@ keep_freed_memory: true  # glibc keeps freed memory for reuse: no page faults on
 num_envs: 1000
 rollout_steps: 100       # env steps per iteration and env (a multiple of the horizon)
 total_frames: 20000000
-max_minutes: null        # wall-clock budget (training + evaluation); null: none
+max_minutes: null        # wall-clock budget of this invocation (a resume gets it afresh); null: none
 epochs: 5
 minibatch_size: 1000
 lr_actor: 3.0e-4

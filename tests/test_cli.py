@@ -70,7 +70,7 @@ def test_train_help_lists_the_choices_not_internal_groups(capsys):
     assert "preset_task" not in out and "preset_model" not in out
     for choice in ("task=", "rigid-sliding", "model=", "hepi-attention", "algo=", "trpl", "preset=", "cpu"):
         assert choice in out
-    assert "max_minutes=N means N more minutes" in out and "total_frames: " in out
+    assert "a resumed run gets all N minutes again" in out and "total_frames: " in out
 
 
 @pytest.mark.parametrize("flags, bad", [([], ["num_envs=0"]), ([], ["task.id=nope"]),
@@ -103,17 +103,30 @@ def test_train_log_records_config_run_dir_and_result(trained):
     assert f"run directory: {trained}" in log and "done: " in log and "eval/success_rate=" in log
 
 
-def test_resume_max_minutes_means_more_minutes_from_now(trained, tmp_path, capsys):
+def test_resume_gets_a_fresh_budget_of_max_minutes(trained, tmp_path, capsys):
+    """max_minutes is the budget of one invocation: a resume with the same max_minutes trains again."""
     run_dir = shutil.copytree(trained, tmp_path / "run")
-    assert train_cli.main([f"resume={run_dir}", "total_frames=1000"]) == 0
-    assert "budget max_minutes=0.001 was spent" in capsys.readouterr().out
-    assert [r["frames"] for r in read_log(run_dir)] == [200]
     spent = checkpoint.load(run_dir / "last.pt")["counters"]["wall"] / 60
-    more = spent / 2  # less than the earlier run took: counted from the start, nothing would be left
-    assert train_cli.main([f"resume={run_dir}", "total_frames=1000", f"max_minutes={more:.6f}"]) == 0
-    assert "more minutes" in capsys.readouterr().out
-    frames = [r["frames"] for r in read_log(run_dir)]
-    assert frames[0] == 200 and len(frames) > 1
+    assert spent > 0.001  # the first invocation spent its whole budget (and more: one iteration)
+    assert train_cli.main([f"resume={run_dir}", "total_frames=1000"]) == 0  # the saved max_minutes=0.001
+    out = capsys.readouterr().out
+    budget = [line for line in out.splitlines() if line.startswith("budget: ")]
+    assert budget == [f"budget: max_minutes=0.001 from now (each invocation has its own; the {spent:.1f} "
+                      f"min of earlier ones do not count)"]
+    assert [r["frames"] for r in read_log(run_dir)] == [200, 400]  # one more iteration, then out of time
+    state = checkpoint.load(run_dir / "last.pt")["counters"]
+    assert state["frames"] == 400 and state["wall"] > checkpoint.load(trained / "last.pt")["counters"]["wall"]
+    assert read_log(run_dir)[-1]["time/wall_s"] == pytest.approx(state["wall"])  # summed over invocations
+    assert train_cli.main([f"resume={run_dir}", "total_frames=1000", "max_minutes=0.002"]) == 0
+    assert "budget: max_minutes=0.002 from now" in capsys.readouterr().out
+    assert [r["frames"] for r in read_log(run_dir)] == [200, 400, 600]
+
+
+def test_resume_rejects_a_bad_max_minutes_in_one_line(trained, tmp_path, capsys):
+    run_dir = shutil.copytree(trained, tmp_path / "run")
+    assert train_cli.main([f"resume={run_dir}", "total_frames=1000", "max_minutes=-1"]) == 2
+    assert capsys.readouterr().err == ("hepi train: max_minutes must be a positive number of minutes "
+                                       "(or null: no budget); got -1\n")
 
 
 def test_ctrl_c_prints_the_resume_command_on_its_own_line(trained, tmp_path, monkeypatch, capsys):

@@ -4,7 +4,7 @@
     hepi train preset=cpu seed=3 num_envs=64 algo.cov_bound=0.0025     # any key
     hepi train -m preset=cpu seed=0,1,2                                # a sweep over seeds
     hepi train resume=runs/<run dir> [total_frames=...]                # continue a run exactly
-    hepi train resume=runs/<run dir> max_minutes=10                    # ... for 10 more minutes
+    hepi train resume=runs/<run dir> max_minutes=10                    # ... for at most 10 minutes
 
 The configs (config.yaml and the groups task/, model/, algo/, preset/) are ``configs/`` at the
 repository root, installed as ``hepi/_configs``. Runs go to runs/<task>-<model>-<algo>-<seed>-<timestamp>/,
@@ -73,9 +73,10 @@ def _help_template() -> str:
         __doc__.split("\n\n")[1], "",
         "choices:", *choices, "",
         "wall-clock budget and resume:",
-        "  max_minutes=N    stop after N minutes of training + evaluation (null: no budget)",
-        "  resume=RUN_DIR   continue RUN_DIR exactly; only plain keys can change (total_frames=...);",
-        "                   with resume=, max_minutes=N means N more minutes from now", "",
+        "  max_minutes=N    stop after N minutes of training + evaluation (null: no budget); the",
+        "                   budget of this invocation: a resumed run gets all N minutes again",
+        "  resume=RUN_DIR   continue RUN_DIR exactly; only plain keys can change (total_frames=...,",
+        "                   max_minutes=...)", "",
         "config, with the overrides given (override any key, e.g. seed=3 algo.cov_bound=0.0025):", "",
         "$CONFIG",
         "Hydra's own options: hepi train --hydra-help", "",
@@ -99,23 +100,26 @@ def _resume_overrides(overrides: list[str]) -> dict:
     return OmegaConf.to_container(OmegaConf.from_dotlist(kept))
 
 
+def _budget(trainer: Trainer) -> str:
+    """The line that tells a resumed run's budget: max_minutes counts this invocation only."""
+    budget = trainer.cfg.get("max_minutes")
+    if not budget:
+        return f"budget: none (max_minutes=null): training to total_frames={trainer.cfg['total_frames']}"
+    return (f"budget: max_minutes={budget:g} from now (each invocation has its own; the "
+            f"{trainer.wall / 60:.1f} min of earlier ones do not count)")
+
+
 def _resume(cfg: DictConfig, overrides: list[str], progress: bool) -> Trainer:
-    """The trainer of the run ``cfg.resume``; max_minutes=N among ``overrides`` means N more minutes."""
+    """The trainer of the run ``cfg.resume`` with ``overrides`` (plain keys) applied to its config;
+    its max_minutes (the saved one, or the override) is a fresh budget for this invocation."""
     from hepi.rl.trainer import Trainer
 
     extra = _resume_overrides(overrides)
     trainer = Trainer.from_checkpoint(Path(cfg.resume) / "last.pt", run_dir=cfg.resume, overrides=extra,
                                       progress=progress)
-    spent = trainer.wall / 60
     _say(f"resuming {cfg.resume} at iteration {trainer.iteration} ({trainer.frames} frames, "
-         f"{spent:.1f} min of wall-clock so far)")
-    more = extra.get("max_minutes")
-    if more is not None:
-        if isinstance(more, bool) or not isinstance(more, int | float) or more <= 0:
-            raise ValueError(f"max_minutes must be a positive number of minutes (or null: no budget); "
-                             f"got {more!r}")
-        trainer.cfg["max_minutes"] = spent + more  # the config's budget counts all invocations
-        _say(f"budget: {more:g} more minutes (max_minutes={spent + more:.4g} in total)")
+         f"{trainer.wall / 60:.1f} min of wall-clock so far)")
+    _say(_budget(trainer))
     return trainer
 
 
@@ -125,10 +129,6 @@ def _nothing_to_train(trainer: Trainer) -> str | None:
     if trainer.frames >= cfg["total_frames"]:
         return (f"nothing to train: {trainer.run_dir} has reached total_frames={cfg['total_frames']}; "
                 f"pass a larger total_frames=... to train longer")
-    budget = cfg.get("max_minutes")
-    if budget and trainer.wall / 60 >= budget:
-        return (f"nothing to train: the budget max_minutes={budget:g} was spent by the earlier run "
-                f"({trainer.wall / 60:.1f} min); pass max_minutes=N to train N more minutes")
     return None
 
 
