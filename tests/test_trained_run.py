@@ -1,5 +1,6 @@
 """A tiny real training run, then its policy loaded from a checkpoint alone, `hepi render --run` and
-`hepi eval` with evaluation-only task options (generalization) and input noise (robustness)."""
+`hepi eval` with evaluation-only task options (generalization) and input noise (robustness), each
+evaluation in its own eval-<what differs>.json; an experiment's evaluations after training."""
 
 import json
 import shutil
@@ -9,11 +10,12 @@ import pytest
 import torch
 
 import hepi
-from hepi.eval import evaluate, render
+from hepi.eval import evaluate, experiment, render
 from hepi.rl import train_cli
 from hepi.rl.checkpoint import load_policy
 from hepi.rl.trainer import Trainer
 from hepi.tasks.base import BatchedTask
+from hepi.tasks.shapes import SHAPES
 
 TINY = ["preset=cpu", "num_envs=2", "rollout_steps=100", "epochs=1", "minibatch_size=100",
         "model=gnn", "model.options.hidden=8", "critic.hidden=8", "eval.every=0", "eval.num_envs=2",
@@ -92,3 +94,36 @@ def test_eval_rejects_bad_options(run_dir, capsys):
     with pytest.raises(SystemExit):
         evaluate.main([str(run_dir), "--option", "shapes"])
     assert "KEY=VALUE" in capsys.readouterr().err
+
+
+def test_each_evaluation_has_its_own_file(run_dir, tmp_path):
+    copy = shutil.copytree(run_dir, tmp_path / "run")
+    runs = [[], ["--option", "shapes=[star,heart]"], ["--noise", "pos=0.01"],
+            ["--option", "shapes=[plus]"],  # the trained shapes: the run's own evaluation
+            ["--checkpoint", "last", "--num-envs", "3", "--noise", "pos=0.01", "vel=0.05"]]
+    for extra in runs:
+        assert evaluate.main([str(copy), *extra]) == 0
+    files = sorted(p.name for p in copy.glob("eval*.json"))
+    assert files == ["eval-noise-pos=0.01-noise-vel=0.05-checkpoint=last-num_envs=3.json",
+                     "eval-noise-pos=0.01.json", "eval-shapes=star,heart.json", "eval.json"]
+    star = json.loads((copy / "eval-shapes=star,heart.json").read_text())
+    assert star["changes"] == {"shapes": ["star", "heart"]} and star["name"] == "eval-shapes=star,heart.json"
+    assert json.loads((copy / "eval.json").read_text())["changes"] == {}
+    assert evaluate.eval_name({"noise-pos": 0.01}) == "eval-noise-pos=0.01.json"
+    assert evaluate.eval_name({"shapes": ["a-shape"], "x": "a/b c"}) == "eval-shapes=a-shape-x=a_b_c.json"
+
+
+def test_experiment_evaluations_expand_and_skip_what_is_written(run_dir, tmp_path):
+    copy = shutil.copytree(run_dir, tmp_path / "run")
+    evals = [{"shapes": ["unseen"]},
+             {"resolution": ["low", "high"], "noise_pos": [0.0, 0.02], "noise_vel": [0.0]}]
+    expanded = experiment.expand(evals, "rigid-sliding", {"shapes": ("plus",)})
+    assert expanded[0] == ({"shapes": [s for s in SHAPES if s != "plus"]}, {})
+    assert expanded[1:] == [({"resolution": r}, {"pos": p, "vel": 0.0}) for r in ("low", "high")
+                            for p in (0.0, 0.02)]
+    small = [{"resolution": ["low", "high"], "noise_pos": [0.0, 0.02]}]
+    written = experiment.run_evals(copy, small)
+    assert sorted(p.name for p in written) == ["eval-noise-pos=0.02.json",
+                                               "eval-resolution=high-noise-pos=0.02.json",
+                                               "eval-resolution=high.json", "eval.json"]
+    assert experiment.run_evals(copy, small) == []  # a re-run evaluates nothing twice
