@@ -1,7 +1,8 @@
-"""The `hepi` command: dispatch, help, version, clear errors for unknown commands, benchmarks and
-missing run directories, and what a new user sees of `hepi train` (help, budget on resume, log,
-progress bar, Ctrl-C) and `hepi render`; the packaging of the configs."""
+"""The `hepi` command: dispatch, help, version, clear errors for unknown commands, benchmarks,
+missing run directories and corrupt checkpoints, and what a new user sees of `hepi train` (help,
+budget on resume, log, progress bar, Ctrl-C) and `hepi render`; the packaging of the configs."""
 
+import random
 import shlex
 import shutil
 import tomllib
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import setuptools
+import torch
 
 from hepi import bench, cli
 from hepi.rl import checkpoint, train_cli
@@ -127,6 +129,32 @@ def test_resume_rejects_a_bad_max_minutes_in_one_line(trained, tmp_path, capsys)
     assert train_cli.main([f"resume={run_dir}", "total_frames=1000", "max_minutes=-1"]) == 2
     assert capsys.readouterr().err == ("hepi train: max_minutes must be a positive number of minutes "
                                        "(or null: no budget); got -1\n")
+
+
+def _corrupt(path: Path, how: str) -> None:
+    """Spoil a checkpoint: cut to half its bytes, overwrite with random bytes, or save a bare tensor."""
+    data = path.read_bytes()
+    if how == "half":
+        path.write_bytes(data[: len(data) // 2])
+    elif how == "random":
+        path.write_bytes(random.Random(0).randbytes(len(data)))
+    else:
+        torch.save(torch.zeros(3), path)
+
+
+@pytest.mark.parametrize("how", ["half", "random", "not-a-run"])
+@pytest.mark.parametrize("command", [["train", "resume={run}"], ["eval", "{run}"],
+                                     ["render", "--run", "{run}", "--out", "{run}/x.mp4"]])
+def test_a_corrupt_checkpoint_is_one_line_naming_the_file(trained, tmp_path, capsys, how, command):
+    run_dir = shutil.copytree(trained, tmp_path / "run")
+    for name in ("best.pt", "last.pt"):
+        _corrupt(run_dir / name, how)
+    assert cli.main([a.format(run=run_dir) for a in command]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert f"{run_dir}/{'last' if command[0] == 'train' else 'best'}.pt: " in err
+    assert "expected a checkpoint written by hepi train" in err
+    assert ("truncated or corrupt" in err) == (how != "not-a-run")
 
 
 def test_ctrl_c_prints_the_resume_command_on_its_own_line(trained, tmp_path, monkeypatch, capsys):

@@ -24,6 +24,12 @@ from hepi.rl.normalize import VecNormalizer
 from hepi.tasks.registry import spec as task_spec
 
 CHECKPOINTS = ("best", "last")
+# what the trainer's state_dict holds, so every checkpoint of hepi train
+KEYS = ("config", "policy", "critic", "normalizer", "opt_actor", "opt_critic", "counters", "rng", "task")
+
+
+class CorruptCheckpoint(ValueError):
+    """A checkpoint file that cannot be read (truncated, overwritten) or is not one of hepi train's."""
 
 
 def save(path: str | Path, state: dict[str, Any]) -> None:
@@ -35,11 +41,30 @@ def save(path: str | Path, state: dict[str, Any]) -> None:
 
 
 def load(path: str | Path) -> dict[str, Any]:
-    """Load a checkpoint written by :func:`save` (weights_only=True, onto the CPU)."""
+    """Load a checkpoint written by :func:`save` (weights_only=True, onto the CPU).
+
+    Raises FileNotFoundError for a missing file, and CorruptCheckpoint, one line naming the file and
+    what was expected, for a file torch cannot read (truncated, random bytes) or one that is not a
+    dict with the trainer's keys (:data:`KEYS`).
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {path}")
-    return torch.load(path, map_location="cpu", weights_only=True)
+    expected = "expected a checkpoint written by hepi train"
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises RuntimeError, UnpicklingError, EOFError, KeyError, ... here
+        text = str(exc).strip()
+        why = type(exc).__name__ + (": " + text.split(". ")[0].splitlines()[0] if text else "")
+        raise CorruptCheckpoint(f"{path}: truncated or corrupt ({path.stat().st_size} bytes; torch.load: "
+                                f"{why}); {expected}") from exc
+    if not isinstance(state, dict):
+        raise CorruptCheckpoint(f"{path}: holds a {type(state).__name__}; {expected} (a dict of "
+                                f"{', '.join(KEYS)})")
+    missing = [k for k in KEYS if k not in state]
+    if missing:
+        raise CorruptCheckpoint(f"{path}: a dict without {', '.join(missing)}; {expected}")
+    return state
 
 
 def to_tensors(tree: Any) -> Any:
@@ -116,7 +141,8 @@ def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
     """The policy of ``run_dir``'s ``which`` checkpoint ("best", falling back to "last" when the run
     has no best.pt yet; or "last"), built from the checkpoint alone.
 
-    Raises FileNotFoundError naming the directory and the files it lacks.
+    Raises FileNotFoundError naming the directory and the files it lacks, CorruptCheckpoint naming
+    an unreadable file.
     """
     if which not in CHECKPOINTS:
         raise ValueError(f"checkpoint: expected one of {list(CHECKPOINTS)}, got {which!r}")
