@@ -1,4 +1,5 @@
-"""Every policy builds and runs on every task's graph sizes, trains every parameter, rejects bad input."""
+"""Every policy builds and runs on every task's graph sizes (synthetic graphs), trains every parameter,
+rejects bad input; on the registered tasks' real observations: tests/test_contract_models.py."""
 
 import pytest
 import torch
@@ -7,8 +8,6 @@ from hepi.graph import Graph, NodeSet
 from hepi.nn import POLICIES, make_critic, make_policy
 from hepi.nn.heads import INIT_STD
 from hepi.nn.synthetic import SPECS, high_res, random_graph
-from hepi.tasks import registry
-from hepi.tasks.registry import list_tasks
 
 NAMES = list(POLICIES)
 
@@ -41,17 +40,6 @@ def _check_model(name, spec, graph):
 def test_every_model_runs_on_every_task_and_trains_every_parameter(name, task):
     spec = SPECS[task]
     _check_model(name, spec, random_graph(spec, 3))
-
-
-@pytest.mark.parametrize("task", list_tasks())
-def test_every_model_serves_the_registered_task_specs(task):
-    """The tasks' own specs (no physics): every policy and the critic build and run on them."""
-    spec = registry.spec(task)
-    graph = random_graph(spec, 2)
-    for name in NAMES:
-        policy = make_policy(name, spec)
-        assert policy(graph).mean.shape == (2, *spec.action_shape)
-    assert make_critic(spec)(graph).shape == (2,)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -154,16 +142,3 @@ def test_bad_input_names_the_field(name):
     for graph, pattern in cases:
         with pytest.raises(ValueError, match=pattern):
             policy(graph)
-
-
-@pytest.mark.parametrize("task", ("rigid-sliding", "cloth-hanging"))
-def test_policies_read_a_real_task_observation(task):
-    """One reset of the MuJoCo task: every policy and the critic accept its graph."""
-    import hepi
-
-    env = hepi.make(task, num_envs=2, seed=0)
-    obs = env.reset()
-    for name in NAMES:
-        assert make_policy(name, env)(obs).sample().shape == (2, *env.spec.action_shape)
-    values = make_critic(env)(obs)
-    assert values.shape == (2,) and torch.isfinite(values).all()

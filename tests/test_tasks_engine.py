@@ -1,4 +1,5 @@
-"""The batched task engine (hepi/tasks/base.py), exercised through rigid-sliding."""
+"""The batched task engine (hepi/tasks/base.py), exercised through rigid-sliding; what every task keeps
+(spec, determinism, bad actions) is tests/test_contract_tasks.py."""
 
 import mujoco
 import mujoco.batch
@@ -11,35 +12,13 @@ from hepi.tasks.registry import list_tasks, task_class
 from hepi.tasks.rigid_sliding import RigidSliding
 
 
-def zero_action(task, dtype=torch.float32):
-    return torch.zeros(task.num_envs, *task.action_shape, dtype=dtype)
+def zero_action(task):
+    return torch.zeros(task.num_envs, *task.action_shape)
 
 
 def random_actions(task, steps, seed):
     g = torch.Generator().manual_seed(seed)
     return [torch.rand(task.num_envs, *task.action_shape, generator=g) * 2 - 1 for _ in range(steps)]
-
-
-def rollout(task, actions):
-    obs = [task.reset()]
-    rewards = []
-    for a in actions:
-        o, r, _, _ = task.step(a)
-        obs.append(o)
-        rewards.append(r)
-    return obs, torch.stack(rewards)
-
-
-def test_same_seed_bit_identical_and_seeds_differ():
-    acts = random_actions(hepi.make("rigid-sliding", 6, seed=0), 8, seed=1)
-    o1, r1 = rollout(hepi.make("rigid-sliding", 6, seed=3), acts)
-    o2, r2 = rollout(hepi.make("rigid-sliding", 6, seed=3), acts)
-    o3, r3 = rollout(hepi.make("rigid-sliding", 6, seed=4), acts)
-    assert torch.equal(r1, r2)
-    for a, b in zip(o1, o2, strict=True):
-        assert torch.equal(a.obj.vec, b.obj.vec) and torch.equal(a.act.vec, b.act.vec)
-    assert not torch.equal(r1, r3)
-    assert not torch.equal(o1[0].obj.pos, o3[0].obj.pos)
 
 
 def test_reset_repeats_the_same_scenes():
@@ -77,30 +56,6 @@ def test_last_step_weights_and_dt_scaling():
         w = {"goal": 4.0 if last else 0.8, "rot": 2.0 if last else 0.4, "obj_vel": 0.1, "action_rate": 0.002}
         expected = -0.04 * sum(w[k] * terms[k].double() for k in w)
         torch.testing.assert_close(reward.double(), expected, rtol=1e-5, atol=1e-7)
-
-
-@pytest.mark.parametrize(
-    "bad, message",
-    [
-        (torch.zeros(4, 1, 2, 3), "shape"),
-        (torch.zeros(3, 1, 2, 2), "shape"),
-        (torch.zeros(4, 1, 2, 2, dtype=torch.int32), "dtype"),
-        (torch.full((4, 1, 2, 2), float("nan")), "NaN"),
-        (torch.full((4, 1, 2, 2), float("inf")), "NaN"),
-        (np.zeros((4, 1, 2, 2), dtype=np.float32), "torch.Tensor"),
-    ],
-)
-def test_bad_actions_rejected(bad, message):
-    task = hepi.make("rigid-sliding", 4, seed=0)
-    task.reset()
-    with pytest.raises((ValueError, TypeError), match=message):
-        task.step(bad)
-
-
-def test_float64_action_accepted():
-    task = hepi.make("rigid-sliding", 2, seed=0)
-    task.reset()
-    task.step(zero_action(task, torch.float64))
 
 
 def test_meta_device_action_rejected():
@@ -195,21 +150,3 @@ def test_spec_without_physics_matches_task():
     assert spec == task.spec
     assert hepi.tasks.registry.spec("rigid-sliding", shapes=("triangle", "plus")) == spec
     assert spec.num_obj == 24 and spec.action_shape == (1, 2, 2)
-
-
-@pytest.mark.parametrize("task_id", ["rigid-pushing", "rigid-insertion", "rigid-insertion-two-agents"])
-def test_contact_tasks_deterministic_and_consistent_with_spec(task_id):
-    acts = random_actions(hepi.make(task_id, 4, seed=0), 6, seed=3)
-    o1, r1 = rollout(hepi.make(task_id, 4, seed=1), acts)
-    o2, r2 = rollout(hepi.make(task_id, 4, seed=1), acts)
-    assert torch.equal(r1, r2) and torch.isfinite(r1).all()
-    assert torch.equal(o1[-1].obj.pos, o2[-1].obj.pos) and torch.equal(o1[-1].critic.vec, o2[-1].critic.vec)
-    spec, obs = hepi.tasks.registry.spec(task_id), o1[-1]
-    assert obs.obj.vec.shape[1:] == (spec.num_obj, len(spec.obj_vec), 3)
-    assert obs.act.vec.shape[1:] == (spec.num_act, len(spec.act_vec), 3)
-    assert obs.act.scalar.shape[2] == len(spec.act_scalar) and obs.obj.scalar.shape[2] == len(spec.obj_scalar)
-    assert obs.critic.vec.shape[1:] == (spec.num_critic, len(spec.critic_vec), 3)
-    assert obs.critic.scalar.shape[2] == len(spec.critic_scalar)
-    assert obs.edges["obj->obj"].shape == (4, spec.num_obj, spec.knn_k)
-    if spec.dim == 2:
-        assert torch.all(obs.obj.pos[..., 2] == 0) and torch.all(obs.critic.vec[..., 2] == 0)
