@@ -1,46 +1,162 @@
-"""``hepi report`` over synthetic run directories (config.yaml + log.jsonl as the trainer writes)."""
+"""``hepi report`` over synthetic run directories (config.yaml + log.jsonl as the trainer writes,
+eval-*.json as hepi eval writes): tables, figures and index; which evaluation each number comes
+from; refusals of empty and mixed inputs; the IQM and CI code against rliable and by hand."""
 
 import json
 
 import numpy as np
+import pytest
 from omegaconf import OmegaConf
 from scipy import stats
 
 from hepi.eval import report
+from hepi.eval.evaluate import eval_name
+from hepi.eval.stats import iqm, stratified_bootstrap_ci
 from hepi.rl.logger import Logger
 
 
-def _fake_run(root, task, model, seed, finals):
-    run = root / f"{task}-{model}-trpl-{seed}"
+def _fake_run(root, task, model, seed, finals, options=None, experiment=None):
+    run = root / f"{task}-{model}-trpl-{seed}-{len(list(root.iterdir()))}"
     run.mkdir()
-    OmegaConf.save(OmegaConf.create({"task": {"id": task}, "model": {"name": model},
-                                     "algo": {"name": "trpl"}, "seed": seed}), run / "config.yaml")
+    cfg = {"task": {"id": task, "options": options or {}}, "model": {"name": model, "options": {}},
+           "algo": {"name": "trpl"}, "seed": seed}
+    if experiment:
+        cfg["experiment"] = experiment
+    OmegaConf.save(OmegaConf.create(cfg), run / "config.yaml")
     log = Logger(run, tensorboard=False)
     for i, (ret, succ) in enumerate(finals):
-        log.log(1000 * (i + 1), {"eval/return_mean": ret, "eval/success_rate": succ})
+        log.log(1000 * (i + 1), {"eval/return_mean": ret, "eval/success_rate": succ, "eval/num_episodes": 50})
     log.close()
     return run
 
 
-def test_report_tables_and_plots(tmp_path):
+def _fake_eval(run, changes, ret, succ=0.5):
+    result = {"return_mean": ret, "success_rate": succ, "num_episodes": 100, "changes": changes,
+              "checkpoint": str(run / "best.pt"), "name": eval_name(changes)}
+    (run / eval_name(changes)).write_text(json.dumps(result))
+
+
+def test_report_tables_figures_and_index(tmp_path):
     rng = np.random.default_rng(0)
-    runs, finals = [], {}
+    finals = {}
+    runs = tmp_path / "sweep"
+    runs.mkdir()
     for model in ("hepi", "transformer"):
         for seed in range(5):
             last = float(rng.normal(-2 if model == "hepi" else -4))
             finals.setdefault(model, []).append(last)
-            runs.append(_fake_run(tmp_path, "rigid-sliding", model, seed, [(-7.0, 0.0), (last, 0.5)]))
+            _fake_run(runs, "rigid-sliding", model, seed, [(-7.0, 0.0), (last, 0.5)])
     out = tmp_path / "report"
-    assert report.main([*map(str, runs), "--out", str(out), "--reps", "300"]) == 0
+    assert report.main([str(runs), "--out", str(out), "--reps", "300"]) == 0  # a sweep directory
     summary = json.loads((out / "summary.json").read_text())
-    est, low, high = summary["per_task"]["rigid-sliding|hepi|trpl"]["return"]
-    assert est == np.float64(stats.trim_mean(finals["hepi"], 0.25)).item()
-    assert low <= est <= high
-    assert summary["overall"]["transformer|trpl"]["seeds_per_task"] == 5
-    assert (out / "rigid-sliding-return.png").stat().st_size > 1000
-    assert "| rigid-sliding | hepi | trpl | 5 |" in (out / "summary.md").read_text()
+    (cell,) = [c for c in summary["cells"] if c["method"] == "hepi + trpl"]
+    est, low, high = cell["return"]
+    assert est == np.float64(stats.trim_mean(finals["hepi"], 0.25)).item() and low <= est <= high
+    assert cell["source"] == "last training evaluation in log.jsonl (final policy, 50 scenes)"
+    (overall,) = [o for o in summary["overall"] if o["method"] == "transformer + trpl"]
+    assert overall["seeds_per_task"] == 5
+    assert (out / "curves-rigid-sliding-return.png").stat().st_size > 1000
+    assert (out / "final-return.png").is_file() and (out / "final-success.pdf").is_file()
+    table = (out / "final.md").read_text()
+    assert "| rigid-sliding | hepi + trpl | 5 |" in table and "last training evaluation in log.jsonl" in table
+    rows = (out / "final.csv").read_text().splitlines()
+    assert rows[0] == "task,method,seeds,return,return_low,return_high,success,success_low,success_high,from"
+    index = (out / "index.md").read_text()
+    assert "(final.md)" in index and "(final.csv)" in index and "![final-return](final-return.png)" in index
+    assert "Final scores from: last training evaluation in log.jsonl" in index
 
 
-def test_report_without_evaluations(tmp_path, capsys):
+def test_final_scores_from_eval_json_say_so(tmp_path):
+    for seed in range(3):
+        _fake_eval(_fake_run(tmp_path, "rigid-sliding", "hepi", seed, [(-5.0, 0.0)]), {}, -1.0 - seed)
+    out = tmp_path / "report"
+    assert report.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
+    (cell,) = json.loads((out / "summary.json").read_text())["cells"]
+    assert cell["return"][0] == -2.0 and cell["source"] == "eval.json (best.pt, 100 scenes)"
+    assert report.main([str(tmp_path), "--out", str(out), "--reps", "100", "--final", "log"]) == 0
+    (cell,) = json.loads((out / "summary.json").read_text())["cells"]
+    assert cell["return"][0] == -5.0 and cell["source"].startswith("last training evaluation")
+
+
+def test_report_refuses_empty_and_unevaluated_directories(tmp_path, capsys):
     assert report.main([str(tmp_path), "--out", str(tmp_path / "r")]) == 2
-    assert "no run with an evaluation" in capsys.readouterr().out
+    err = capsys.readouterr().err
+    assert "no run directory" in err and err.count("\n") == 1
+    (_fake_run(tmp_path, "rigid-sliding", "hepi", 0, []) / "log.jsonl").touch()  # trained, never evaluated
+    assert report.main([str(tmp_path), "--out", str(tmp_path / "r")]) == 2
+    assert "no run with an evaluation" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("a, b, says", [
+    ({"shapes": ["plus"]}, {"shapes": ["plus", "star"]}, "shapes=['plus'] in"),
+    ({}, {"features": "assisted"}, "features='paper' in"),
+])
+def test_report_refuses_a_cell_of_different_tasks(a, b, says, tmp_path, capsys):
+    _fake_run(tmp_path, "rigid-sliding", "hepi", 0, [(-1.0, 0.0)], options=a)
+    _fake_run(tmp_path, "rigid-sliding", "hepi", 1, [(-1.0, 0.0)], options=b)
+    assert report.main([str(tmp_path), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "mixes runs of different task options" in err and says in err and err.count("\n") == 1
+
+
+def test_report_refuses_a_cell_of_different_final_evaluations(tmp_path, capsys):
+    _fake_eval(_fake_run(tmp_path, "rigid-sliding", "hepi", 0, [(-1.0, 0.0)]), {}, -1.0)
+    _fake_run(tmp_path, "rigid-sliding", "hepi", 1, [(-1.0, 0.0)])
+    assert report.main([str(tmp_path), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "mixes final evaluations: eval.json" in err and err.count("\n") == 1
+
+
+def test_generalization_table_and_robustness_heat_map(tmp_path):
+    gen = {"name": "generalization", "cell": ["task.options.shapes"]}
+    unseen = {}
+    for shapes in (["plus"], ["plus", "star"]):  # two cells, by the experiment's cell key
+        for seed in range(3):
+            run = _fake_run(tmp_path, "rigid-sliding", "hepi", seed, [(-3.0, 0.2)], {"shapes": shapes}, gen)
+            _fake_eval(run, {}, -2.0)
+            rest = [s for s in ("heart", "star", "triangle") if s not in shapes]
+            unseen.setdefault(len(shapes), []).append(-4.0 - seed)
+            _fake_eval(run, {"shapes": rest}, unseen[len(shapes)][-1], succ=0.1 * seed)
+    for seed in range(2):
+        run = _fake_run(tmp_path, "rigid-pushing", "hepi", seed, [(-3.0, 0.2)],
+                        experiment={"name": "robustness"})
+        for res in ("low", "high"):
+            for pos in (0.0, 0.01):
+                changes = {**({"resolution": res} if res == "high" else {}),
+                           **({"noise-pos": pos} if pos else {})}
+                _fake_eval(run, changes, -1.0 - pos * 100 - (res == "high") - seed)
+    out = tmp_path / "report"
+    assert report.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
+    table = (out / "generalization.md").read_text()
+    assert "| rigid-sliding | hepi + trpl | [plus,star] | 3 |" in table
+    assert "eval-shapes=<unseen>.json (100 scenes)" in table
+    row = next(r for r in (out / "generalization.csv").read_text().splitlines() if "[plus]" in r)
+    assert f",{float(stats.trim_mean(unseen[1], 0.25))!r}," in row.replace("[plus]", "")
+    assert (out / "generalization-success.png").is_file()
+    rob = (out / "robustness.md").read_text()
+    assert "| rigid-pushing | hepi + trpl | high | 0.01 | 0.0 | 2 | -3.500 [" in rob
+    assert (out / "robustness-rigid-pushing-hepi-trpl.png").stat().st_size > 5000
+    assert "(robustness.md)" in (out / "index.md").read_text()
+
+
+def test_iqm_and_ci_by_hand():
+    assert iqm(np.arange(1.0, 9.0)) == 4.5  # 8 scores: the middle four, 3..6
+    assert iqm(np.arange(10.0)) == np.mean(np.arange(2.0, 8.0))  # 10 scores: cut int(2.5) = 2 each side
+    assert stratified_bootstrap_ci(np.full((5, 2), 3.0), reps=50) == (3.0, 3.0, 3.0)
+    # two runs, one task: replicates are {a,a}, {a,b}, {b,a}, {b,b}; IQM of 2 scores is their mean
+    est, low, high = stratified_bootstrap_ci(np.array([0.0, 1.0]), reps=4000)
+    assert est == 0.5 and (low, high) == (0.0, 1.0)
+
+
+def test_iqm_and_ci_match_rliable():
+    rliable = pytest.importorskip("rliable.library")
+    metrics = pytest.importorskip("rliable.metrics")
+    scores = np.random.default_rng(3).normal(size=(10, 3)) * np.array([1.0, 2.0, 0.5])  # [runs, tasks]
+    est, low, high = stratified_bootstrap_ci(scores, reps=20000)
+    points, intervals = rliable.get_interval_estimates(
+        {"m": scores}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=20000)
+    assert est == pytest.approx(points["m"][0], abs=1e-12)
+    width = high - low
+    assert low == pytest.approx(intervals["m"][0, 0], abs=0.05 * width)
+    assert high == pytest.approx(intervals["m"][1, 0], abs=0.05 * width)

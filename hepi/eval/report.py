@@ -1,146 +1,417 @@
-"""``hepi report runs/* --out report/``: IQM tables with 95% stratified bootstrap CIs and
-learning curves (evaluation return and success against frames) over a set of runs.
+"""``hepi report SWEEP_DIR|RUN_DIR ... --out report/``: the paper's tables and figures over runs.
 
-Each run directory holds config.yaml and log.jsonl (written by ``hepi train``) and, if
-``hepi eval`` ran, eval.json (used as the run's final score; otherwise its last evaluation).
-Runs are grouped by (task, model, algo); seeds are the samples.
-Writes <out>/summary.md, <out>/summary.json and <out>/<task>-{return,success}.png.
+A run directory holds config.yaml and log.jsonl (written by ``hepi train``) and the evaluations
+``hepi eval`` wrote (eval.json, eval-<what differs>.json). A sweep directory (an experiment's
+``runs/<experiment>-<scale>``) holds run directories. Runs are grouped into cells by task, model,
+algorithm and the experiment's own cell keys (``experiment.cell``: the training shapes, an
+ablated option, a PPO arm); seeds are the samples. A cell whose runs differ in anything else of
+their task (shapes, features, ...), model or algorithm is refused, and so is one whose final
+scores come from different evaluations: each number says which evaluation it comes from.
+
+Writes into ``--out``: final.{md,csv} (IQM and 95% stratified-bootstrap CIs per cell),
+overall.{md,csv} (per method over tasks), final-{return,success}.{png,pdf} (bars),
+curves-<task>-{return,success}.{png,pdf} (IQM learning curves with 95% bands), and where the runs
+have such evaluations generalization.{md,csv,png} (unseen shapes) and robustness.{md,csv} with
+robustness-<cell>.{png,pdf} (noise x resolution heat maps); summary.json; index.md linking them.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
+import sys
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from omegaconf import OmegaConf
 
 from hepi.eval.stats import bootstrap_band, iqm, stratified_bootstrap_ci
 from hepi.rl.logger import read_log
+from hepi.tasks.registry import task_class
 
 METRICS = {"return": "return_mean", "success": "success_rate"}
+ROBUSTNESS_KEYS = {"resolution", "noise-pos", "noise-vel"}
 
 
-def load_run(run_dir: Path) -> dict | None:
-    """The run's identity, evaluation curve and final scores; None if it has no evaluation."""
-    cfg_path, log_path = run_dir / "config.yaml", run_dir / "log.jsonl"
-    if not (cfg_path.is_file() and log_path.is_file()):
+class ReportError(ValueError):
+    """Runs that cannot be reported together (one line: what and where)."""
+
+
+def find_runs(paths: list[Path]) -> list[Path]:
+    """The run directories among ``paths`` and their subdirectories (sweep directories)."""
+    def is_run(p: Path) -> bool:
+        return (p / "config.yaml").is_file() and (p / "log.jsonl").is_file()
+
+    found = []
+    for path in paths:
+        if is_run(path):
+            found.append(path)
+        elif path.is_dir():
+            found += sorted(p for p in path.iterdir() if p.is_dir() and is_run(p))
+    return list(dict.fromkeys(found))
+
+
+def _short(key: str) -> str:
+    return key.rsplit(".", 1)[-1]
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, list | tuple):
+        return "[" + ",".join(map(str, value)) + "]"
+    return str(value)
+
+
+def _plain(value: Any) -> Any:
+    return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+
+
+def load_run(run_dir: Path, final: str = "eval.json") -> dict | None:
+    """The run's identity, evaluation curve, final scores (from the evaluation file ``final`` if
+    it has one, else - or with ``final="log"`` - its last training evaluation) and every evaluation
+    file; None if the run has no evaluation at all."""
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    records = [r for r in read_log(run_dir) if r.get("eval/return_mean") is not None]
+    evals = {p.name: json.loads(p.read_text()) for p in sorted(run_dir.glob("eval*.json"))}
+    if not records and final not in evals:
         return None
-    cfg = OmegaConf.load(cfg_path)
-    evals = [r for r in read_log(run_dir) if r.get("eval/return_mean") is not None]
-    if not evals:
-        return None
-    curve = {m: np.array([[r["frames"], r[f"eval/{k}"]] for r in evals]) for m, k in METRICS.items()}
-    minutes = np.array([r.get("time/wall_s", np.nan) / 60 for r in evals])
-    final = {m: float(c[-1, 1]) for m, c in curve.items()}
-    eval_json = run_dir / "eval.json"
-    if eval_json.is_file():
-        e = json.loads(eval_json.read_text())
-        final = {m: float(e[k]) for m, k in METRICS.items()}
+    task_json = run_dir / "task.json"
+    task_opts = dict(_plain(cfg.task.get("options")) or {})
+    if task_json.is_file():
+        options = json.loads(task_json.read_text())["options"]
+    else:
+        options = task_class(cfg.task.id).resolve_options(**task_opts)
+    options = {k: list(v) if isinstance(v, tuple) else v for k, v in options.items()}
+    curve = {m: np.array([[r["frames"], r[f"eval/{k}"]] for r in records]).reshape(-1, 2)
+             for m, k in METRICS.items()}
+    if final != "log" and final in evals:
+        e = evals[final]
+        scores = {m: float(e[k]) for m, k in METRICS.items()}
+        source = f"{final} ({Path(e['checkpoint']).name}, {e['num_episodes']} scenes)"
+    else:
+        scores = {m: float(c[-1, 1]) for m, c in curve.items()}
+        n = records[-1].get("eval/num_episodes")
+        source = f"last training evaluation in log.jsonl (final policy, {int(n) if n else '?'} scenes)"
+    cell_keys = list(OmegaConf.select(cfg, "experiment.cell", default=None) or [])
+    variant = tuple((_short(k), _text(_plain(OmegaConf.select(cfg, k, default=None)))) for k in cell_keys)
+    model_options = _plain(cfg.model.get("options")) or {}
     return {"task": cfg.task.id, "model": cfg.model.name, "algo": cfg.algo.name, "seed": int(cfg.seed),
-            "dir": str(run_dir), "curve": curve, "minutes": minutes, "final": final}
+            "dir": str(run_dir), "variant": variant, "options": options, "model_options": model_options,
+            "algo_cfg": _plain(cfg.algo),
+            "experiment": OmegaConf.select(cfg, "experiment.name", default=None),
+            "curve": curve, "minutes": np.array([r.get("time/wall_s", np.nan) / 60 for r in records]),
+            "final": scores, "source": source, "evals": evals}
 
 
-def summarize(runs: list[dict], reps: int = 2000) -> dict:
-    """Per (task, model, algo) and per (model, algo) over tasks: IQM and 95% CI of each metric."""
-    groups: dict[tuple, list[dict]] = defaultdict(list)
+def label(run_or_cell: dict) -> str:
+    """A method's name: "hepi + trpl", "hepi + trpl, ori_dim=8"."""
+    r = run_or_cell
+    return f"{r['model']} + {r['algo']}" + "".join(f", {k}={v}" for k, v in r["variant"])
+
+
+def cells_of(runs: list[dict]) -> dict[tuple, list[dict]]:
+    """Runs grouped by (task, model, algo, variant); ReportError if a cell mixes runs of different
+    task options (shapes, features, ...), model options, algorithm settings or final evaluations."""
+    cells: dict[tuple, list[dict]] = defaultdict(list)
     for r in runs:
-        groups[(r["task"], r["model"], r["algo"])].append(r)
-    per_task = {}
-    for (task, model, algo), rs in sorted(groups.items()):
-        entry = {"seeds": len(rs)}
-        for m in METRICS:
-            entry[m] = stratified_bootstrap_ci(np.array([r["final"][m] for r in rs]), reps=reps)
-        per_task[f"{task}|{model}|{algo}"] = entry
-    # aggregate over tasks: stratified by task, the runs of each task are resampled (equal seeds)
-    overall = {}
-    by_method: dict[tuple, dict[str, list]] = defaultdict(lambda: defaultdict(list))
-    for r in runs:
-        by_method[(r["model"], r["algo"])][r["task"]].append(r)
-    for (model, algo), tasks in sorted(by_method.items()):
+        cells[(r["task"], r["model"], r["algo"], r["variant"])].append(r)
+    for key, rs in cells.items():
+        first = rs[0]
+        for r in rs[1:]:
+            for field, what in (("options", "task option"), ("model_options", "model option"),
+                                ("algo_cfg", "algorithm setting")):
+                a, b = first[field], r[field]
+                diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+                if diff:
+                    k = diff[0]
+                    raise ReportError(
+                        f"cell {key[0]} / {label(first)} mixes runs of different {what}s: "
+                        f"{k}={a.get(k)!r} in {first['dir']}, {k}={b.get(k)!r} in {r['dir']}; "
+                        f"report them apart")
+            if r["source"].split(" (")[0] != first["source"].split(" (")[0]:
+                raise ReportError(
+                    f"cell {key[0]} / {label(first)} mixes final evaluations: {first['source']} in "
+                    f"{first['dir']}, {r['source']} in {r['dir']}; evaluate every run alike (hepi eval) "
+                    f"or report them apart")
+    return dict(sorted(cells.items()))
+
+
+def _ci(values: list[float], reps: int) -> list[float]:
+    return list(stratified_bootstrap_ci(np.array(values), reps=reps))
+
+
+def summarize(cells: dict[tuple, list[dict]], reps: int = 2000) -> dict:
+    """IQM and 95% CI of each metric per cell, and per method over its tasks (stratified by task)."""
+    per_cell = []
+    for (task, _, _, _), rs in cells.items():
+        entry = {"task": task, "method": label(rs[0]), "model": rs[0]["model"], "algo": rs[0]["algo"],
+                 "variant": dict(rs[0]["variant"]), "seeds": len(rs), "source": rs[0]["source"]}
+        entry.update({m: _ci([r["final"][m] for r in rs], reps) for m in METRICS})
+        per_cell.append(entry)
+    methods: dict[str, dict[str, list]] = defaultdict(dict)
+    for (task, _, _, _), rs in cells.items():
+        methods[label(rs[0])][task] = rs
+    overall = []
+    for method, tasks in sorted(methods.items()):
         n = min(len(v) for v in tasks.values())
-        entry = {"tasks": sorted(tasks), "seeds_per_task": n}
+        entry = {"method": method, "tasks": sorted(tasks), "seeds_per_task": n}
         for m in METRICS:
             scores = np.array([[t[i]["final"][m] for t in tasks.values()] for i in range(n)])
-            entry[m] = stratified_bootstrap_ci(scores, reps=reps)
-        overall[f"{model}|{algo}"] = entry
-    return {"per_task": per_task, "overall": overall}
+            entry[m] = list(stratified_bootstrap_ci(scores, reps=reps))
+        overall.append(entry)
+    return {"cells": per_cell, "overall": overall}
 
 
-def _markdown(summary: dict) -> str:
-    def cell(v):
-        return f"{v[0]:.3f} [{v[1]:.3f}, {v[2]:.3f}]"
-
-    lines = ["# Report", "", "IQM over seeds with 95% stratified bootstrap confidence intervals.", "",
-             "| task | model | algo | seeds | return | success |", "|---|---|---|---|---|---|"]
-    for key, e in summary["per_task"].items():
-        task, model, algo = key.split("|")
-        lines.append(f"| {task} | {model} | {algo} | {e['seeds']} | "
-                     f"{cell(e['return'])} | {cell(e['success'])} |")
-    lines += ["", "| model | algo | tasks | seeds/task | return | success |", "|---|---|---|---|---|---|"]
-    for key, e in summary["overall"].items():
-        model, algo = key.split("|")
-        lines.append(f"| {model} | {algo} | {len(e['tasks'])} | {e['seeds_per_task']} | "
-                     f"{cell(e['return'])} | {cell(e['success'])} |")
-    return "\n".join(lines) + "\n"
+def _cell(v: list[float]) -> str:
+    return f"{v[0]:.3f} [{v[1]:.3f}, {v[2]:.3f}]"
 
 
-def plot_curves(runs: list[dict], out: Path, x: str = "frames") -> list[Path]:
-    """One figure per task and metric: IQM over seeds with its 95% bootstrap band (seeds resampled)
-    against frames or against the run's wall-clock minutes (``x="time"``: training and evaluation)."""
+def write_table(out: Path, name: str, header: list[str], rows: list[list[Any]]) -> list[Path]:
+    """<out>/<name>.md (a Markdown table) and <out>/<name>.csv; CI triples as "est [low, high]" in
+    Markdown and as three columns in CSV."""
+    md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    md += ["| " + " | ".join(_cell(c) if isinstance(c, list) else str(c) for c in row) + " |" for row in rows]
+    (out / f"{name}.md").write_text("\n".join(md) + "\n")
+    with (out / f"{name}.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow([c for h, c0 in zip(header, rows[0] if rows else header, strict=True)
+                    for c in ([h, f"{h}_low", f"{h}_high"] if isinstance(c0, list) else [h])])
+        for row in rows:
+            w.writerow([x for c in row for x in (c if isinstance(c, list) else [c])])
+    return [out / f"{name}.md", out / f"{name}.csv"]
+
+
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path.with_suffix(".png"), dpi=120)
+    fig.savefig(path.with_suffix(".pdf"))
+    _pyplot().close(fig)
+    return path.with_suffix(".png")
+
+
+def plot_bars(entries: list[dict], out: Path, name: str, group: str = "task") -> list[Path]:
+    """One figure per metric: a panel per ``group`` value, a bar per method with its 95% CI."""
+    plt = _pyplot()
+    groups = sorted({e[group] for e in entries})
+    methods = sorted({e["method"] for e in entries})
+    colors = {m: plt.cm.tab10(i % 10) for i, m in enumerate(methods)}
     written = []
-    for task in sorted({r["task"] for r in runs}):
-        for m in METRICS:
-            fig, ax = plt.subplots(figsize=(5, 3.5))
-            methods = defaultdict(list)
-            for r in runs:
-                if r["task"] == task:
-                    c = r["curve"][m]
-                    xs = c[:, 0] if x == "frames" else r["minutes"]
-                    methods[f"{r['model']} + {r['algo']}"].append(np.stack([xs, c[:, 1]], 1))
-            for label, curves in sorted(methods.items()):
-                n = min(len(c) for c in curves)
-                frames = curves[0][:n, 0]  # x of the first seed (equal frames across seeds)
-                ys = np.stack([c[:n, 1] for c in curves])  # [seeds, points]
-                ax.plot(frames, iqm(ys, axis=0), label=f"{label} ({len(curves)} seeds)")
-                if len(curves) > 1:
-                    ax.fill_between(frames, *bootstrap_band(ys), alpha=0.2)
-            ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
-            ax.set_ylabel(f"evaluation {m}")
-            ax.set_title(task)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-            fig.tight_layout()
-            path = out / f"{task}-{m}{'' if x == 'frames' else '-time'}.png"
-            fig.savefig(path, dpi=120)
-            plt.close(fig)
-            written.append(path)
+    for m in METRICS:
+        cols = min(len(groups), 4)
+        rows = -(-len(groups) // cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols + 1.5, 3.0 * rows), squeeze=False)
+        for ax, g in zip(axes.flat, groups, strict=False):
+            es = [e for e in entries if e[group] == g]
+            est = np.array([e[m][0] for e in es])
+            err = np.array([[e[m][0] - e[m][1], e[m][2] - e[m][0]] for e in es]).T
+            ax.bar(range(len(es)), est, yerr=err, capsize=3, color=[colors[e["method"]] for e in es])
+            ax.set_xticks(range(len(es)), [e["method"] for e in es], rotation=30, ha="right", fontsize=7)
+            ax.set_title(str(g), fontsize=9)
+            ax.set_ylabel(f"IQM {m}")
+            ax.grid(alpha=0.3, axis="y")
+        for ax in list(axes.flat)[len(groups):]:
+            ax.set_visible(False)
+        written.append(_save(fig, out / f"{name}-{m}"))
     return written
 
 
+def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames") -> list[Path]:
+    """One figure per task and metric: per method the IQM over seeds with its 95% bootstrap band
+    (seeds resampled), against frames or the run's wall-clock minutes (``x="time"``)."""
+    plt = _pyplot()
+    written = []
+    for task in sorted({key[0] for key in cells}):
+        for m in METRICS:
+            fig, ax = plt.subplots(figsize=(5, 3.5))
+            for key, rs in cells.items():
+                curves = [np.stack([r["curve"][m][:, 0] if x == "frames" else r["minutes"],
+                                    r["curve"][m][:, 1]], 1) for r in rs if len(r["curve"][m])]
+                if key[0] != task or not curves:
+                    continue
+                n = min(len(c) for c in curves)
+                xs = curves[0][:n, 0]  # x of the first seed (equal frames across seeds)
+                ys = np.stack([c[:n, 1] for c in curves])  # [seeds, points]
+                ax.plot(xs, iqm(ys, axis=0), label=f"{label(rs[0])} ({len(curves)} seeds)")
+                if len(curves) > 1:
+                    ax.fill_between(xs, *bootstrap_band(ys), alpha=0.2)
+            ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
+            ax.set_ylabel(f"evaluation {m} (IQM, 95% CI)")
+            ax.set_title(task)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+            written.append(_save(fig, out / f"curves-{task}-{m}{'' if x == 'frames' else '-time'}"))
+    return written
+
+
+def _unseen(run: dict) -> dict | None:
+    """The run's evaluation on shapes it did not train on (its changes: shapes only), if any."""
+    trained = set(run["options"].get("shapes") or ())
+    for e in run["evals"].values():
+        shapes = e.get("changes", {}).get("shapes")
+        if set(e.get("changes", {})) == {"shapes"} and not trained & set(shapes):
+            return e
+    return None
+
+
+def generalization(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Path]:
+    """Per cell: the final scores on the trained shapes beside the IQM on the unseen shapes; a table
+    and bars of the unseen scores per task (none if no run has such an evaluation)."""
+    rows, entries = [], []
+    for (task, _, _, _), rs in cells.items():
+        unseen = [e for e in map(_unseen, rs) if e is not None]
+        if not unseen:
+            continue
+        if len(unseen) < len(rs):
+            raise ReportError(f"cell {task} / {label(rs[0])}: {len(rs) - len(unseen)} of {len(rs)} runs "
+                              f"have no evaluation on unseen shapes; evaluate every run alike or report "
+                              f"them apart")
+        trained = _text(rs[0]["options"].get("shapes"))
+        scores = {m: _ci([e[k] for e in unseen], reps) for m, k in METRICS.items()}
+        rows.append([task, label(rs[0]), trained, len(rs), _ci([r["final"]["return"] for r in rs], reps),
+                     _ci([r["final"]["success"] for r in rs], reps), scores["return"], scores["success"],
+                     f"eval-shapes=<unseen>.json ({unseen[0]['num_episodes']} scenes)"])
+        method = f"{rs[0]['model']} + {rs[0]['algo']}"
+        rows[-1][1] = method
+        entries.append({"task": task, "method": f"{method}, trained on {trained}", **scores})
+    if not rows:
+        return []
+    header = ["task", "method", "trained on", "seeds", "return (trained shapes)", "success (trained shapes)",
+              "return (unseen)", "success (unseen)", "unseen from"]
+    return write_table(out, "generalization", header, rows) + plot_bars(entries, out, "generalization")
+
+
+def _robustness_point(run: dict, e: dict) -> tuple[str, float, float] | None:
+    changes = e.get("changes", {})
+    if not set(changes) <= ROBUSTNESS_KEYS:
+        return None
+    return (changes.get("resolution", run["options"].get("resolution", "-")),
+            float(changes.get("noise-pos", 0.0)), float(changes.get("noise-vel", 0.0)))
+
+
+def robustness(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Path]:
+    """Per cell: IQM return over seeds on every (resolution, position noise, velocity noise) that its
+    runs were evaluated at; a table and a heat map per cell (none without noise or resolution
+    evaluations)."""
+    plt = _pyplot()
+    rows, written = [], []
+    for (task, _, _, _), rs in cells.items():
+        points: dict[tuple, list[dict]] = defaultdict(list)
+        for r in rs:
+            for e in r["evals"].values():
+                p = _robustness_point(r, e)
+                if p is not None:
+                    points[p].append(e)
+        if not any(p[1] or p[2] or p[0] != rs[0]["options"].get("resolution") for p in points):
+            continue
+        grid = {}
+        for p, es in sorted(points.items()):
+            scores = {m: _ci([e[k] for e in es], reps) for m, k in METRICS.items()}
+            rows.append([task, label(rs[0]), *p, len(es), scores["return"], scores["success"]])
+            grid[p] = scores["return"][0]
+        resolutions = sorted({p[0] for p in grid}, key=lambda r: (r != "low", r))  # low first
+        pos, vel = sorted({p[1] for p in grid}), sorted({p[2] for p in grid})
+        fig, axes = plt.subplots(1, len(resolutions), figsize=(3.6 * len(resolutions) + 1, 3.6),
+                                 squeeze=False, layout="constrained")
+        values = np.array(list(grid.values()))
+        for ax, res in zip(axes.flat, resolutions, strict=True):
+            mat = np.array([[grid.get((res, p, v), np.nan) for v in vel] for p in pos])
+            im = ax.imshow(mat, cmap="viridis", vmin=values.min(), vmax=values.max(), origin="lower",
+                           aspect="auto")
+            for i, j in np.ndindex(mat.shape):
+                if np.isfinite(mat[i, j]):
+                    ax.text(j, i, f"{mat[i, j]:.2f}", ha="center", va="center", fontsize=7, color="w")
+            ax.set_xticks(range(len(vel)), [f"{v:g}" for v in vel])
+            ax.set_yticks(range(len(pos)), [f"{p:g}" for p in pos])
+            ax.set_xlabel("velocity noise std (m/s)")
+            ax.set_ylabel("position noise std (m)")
+            ax.set_title(f"{res} resolution", fontsize=9)
+        fig.colorbar(im, ax=axes.ravel().tolist(), label="IQM return", format="%.3g")
+        fig.suptitle(f"{task} / {label(rs[0])}", fontsize=9)
+        stem = f"robustness-{task}-{label(rs[0])}".replace(" + ", "-").replace(", ", "-").replace("=", "")
+        fig.savefig(out / f"{stem}.png", dpi=120)
+        fig.savefig(out / f"{stem}.pdf")
+        plt.close(fig)
+        written.append(out / f"{stem}.png")
+    if not rows:
+        return []
+    header = ["task", "method", "resolution", "noise pos (m)", "noise vel (m/s)", "seeds", "return",
+              "success"]
+    return write_table(out, "robustness", header, rows) + written
+
+
+def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: list[Path],
+           summary: dict) -> Path:
+    sources = sorted({c["source"].split(" (")[0] for c in summary["cells"]})
+    experiments = sorted({r["experiment"] for r in runs if r["experiment"]})
+    lines = ["# Report", "", f"{len(runs)} runs from {', '.join(map(str, paths))}"
+             + (f" (experiments: {', '.join(experiments)})" if experiments else "")
+             + (f"; {skipped} runs without any evaluation left out" if skipped else "") + ".",
+             "IQM over seeds with 95% stratified-bootstrap confidence intervals. Final scores from: "
+             + "; ".join(sources) + " (per cell: final.md, column `from`).", ""]
+    captions = {"final": "final scores per task and method", "overall": "per method over its tasks",
+                "generalization": "trained shapes against unseen shapes",
+                "robustness": "return under position x velocity noise, per resolution"}
+    tables = [f for f in files if f.suffix == ".md"]
+    lines += ["## Tables", ""] + [f"- {captions[f.stem]}: [{f.name}]({f.name}), [{f.stem}.csv]({f.stem}.csv)"
+                                  for f in tables]
+    lines += ["", "## Figures", "", "PNG here, PDF beside each.", ""]
+    lines += [f"![{f.stem}]({f.name})" for f in files if f.suffix == ".png"]
+    (out / "index.md").write_text("\n".join(lines) + "\n")
+    return out / "index.md"
+
+
 def main(argv: list[str] | None = None) -> int:
+    """``hepi report PATH ... --out DIR``: tables and figures over the runs in PATHs."""
     parser = argparse.ArgumentParser(prog="hepi report", description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", nargs="+", type=Path, help="run directories")
+    parser.add_argument("paths", nargs="+", type=Path, help="run directories or sweep directories")
     parser.add_argument("--out", type=Path, default=Path("report"))
     parser.add_argument("--reps", type=int, default=2000, help="bootstrap replicates")
     parser.add_argument("--x", choices=["frames", "time"], default="frames", help="x axis of the curves")
+    parser.add_argument("--final", default="eval.json",
+                        help="evaluation file of the final scores (default eval.json; runs without it: "
+                             "their last training evaluation; log: always the last training evaluation)")
     args = parser.parse_args(argv)
-    runs = [r for r in (load_run(d) for d in args.runs if d.is_dir()) if r is not None]
-    if not runs:
-        print("hepi report: no run with an evaluation among the given directories")
+    dirs = find_runs(args.paths)
+    if not dirs:
+        print(f"hepi report: no run directory (config.yaml and log.jsonl, written by hepi train) in "
+              f"{', '.join(map(str, args.paths))}", file=sys.stderr)
         return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    summary = summarize(runs, reps=args.reps)
+    loaded = [load_run(d, args.final) for d in dirs]
+    runs = [r for r in loaded if r is not None]
+    if not runs:
+        print(f"hepi report: no run with an evaluation among the {len(dirs)} run directories",
+              file=sys.stderr)
+        return 2
+    try:
+        cells = cells_of(runs)
+        args.out.mkdir(parents=True, exist_ok=True)
+        summary = summarize(cells, reps=args.reps)
+        files = write_table(args.out, "final", ["task", "method", "seeds", "return", "success", "from"],
+                            [[c["task"], c["method"], c["seeds"], c["return"], c["success"], c["source"]]
+                             for c in summary["cells"]])
+        files += write_table(args.out, "overall", ["method", "tasks", "seeds/task", "return", "success"],
+                             [[o["method"], len(o["tasks"]), o["seeds_per_task"], o["return"], o["success"]]
+                              for o in summary["overall"]])
+        files += plot_bars(summary["cells"], args.out, "final")
+        files += generalization(cells, args.out, args.reps)
+        files += robustness(cells, args.out, args.reps)
+        files += plot_curves(cells, args.out, x=args.x)
+    except ReportError as exc:
+        print(f"hepi report: {exc}", file=sys.stderr)
+        return 2
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (args.out / "summary.md").write_text(_markdown(summary))
-    plots = plot_curves(runs, args.out, x=args.x)
-    print(_markdown(summary))
-    print(f"wrote {args.out / 'summary.md'}, summary.json and {len(plots)} plots")
+    index = _index(args.out, args.paths, runs, len(dirs) - len(runs), files, summary)
+    print((args.out / "final.md").read_text())
+    print(f"wrote {index} and {len(files)} tables and figures")
     return 0
