@@ -10,6 +10,9 @@ defaults:
   - optional preset_task@_global_: ${preset}/${task}
   # per-model values of the preset (configs/preset_model/<preset>/<model>.yaml), when there are any
   - optional preset_model@_global_: ${preset}/${model}
+  # a paper experiment (configs/experiment/<name>.yaml: its sweep, with scale=smoke|cpu|paper);
+  # run one with: hepi train -m experiment=main scale=cpu (docs/EXPERIMENTS.md)
+  - experiment: null
 
 seed: 0
 device: cpu
@@ -56,4 +59,8 @@ hydra:
     subdir: ${task.id}-${model.name}-${algo.name}-${seed}
   job:
     chdir: false
+    config:
+      override_dirname:  # an experiment's run directories: its swept values, not how or where it runs
+        exclude_keys: [experiment, scale, ablation, runs_root, device, threads, shards, keep_freed_memory,
+                       tensorboard, max_minutes, total_frames]
   output_subdir: .hydra

@@ -5,15 +5,23 @@
     hepi train -m preset=cpu seed=0,1,2                                # a sweep over seeds
     hepi train resume=runs/<run dir> [total_frames=...]                # continue a run exactly
     hepi train resume=runs/<run dir> max_minutes=10                    # ... for at most 10 minutes
+    hepi train -m experiment=main scale=cpu [hydra/launcher=joblib]     # a paper experiment (a sweep)
 
 The configs (config.yaml and the groups task/, model/, algo/, preset/) are ``configs/`` at the
 repository root, installed as ``hepi/_configs``. Runs go to runs/<task>-<model>-<algo>-<seed>-<timestamp>/,
 with Hydra's files (.hydra/) and this command's log (train_cli.log: the config, the run
 directory and the result).
+
+A sweep job whose run directory already holds last.pt (an experiment's sweep directory is fixed)
+resumes from it: re-running an interrupted sweep continues every run instead of restarting it.
+Each job's exit code goes to <sweep dir>/jobs.jsonl, so the command's exit code covers jobs that
+ran in other processes (hydra/launcher=joblib, submitit_local, submitit_slurm).
 """
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import logging
 import shlex
 import shutil
@@ -21,8 +29,9 @@ import sys
 import textwrap
 from datetime import datetime
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 if TYPE_CHECKING:
@@ -38,6 +47,14 @@ def _config_dir() -> Path:
 CONFIG_DIR = _config_dir()
 GROUPS = ("task", "model", "algo", "preset")  # the config groups a user picks; the others are internal
 HYDRA_FILES = {".hydra", "train_cli.log"}  # what Hydra writes into a run directory before the run starts
+# keys a resumed sweep job may take from the sweep's config rather than its saved one (how, not what)
+RESUME_KEYS = ("device", "threads", "shards", "keep_freed_memory", "tensorboard", "max_minutes",
+               "total_frames")
+# hydra/launcher= choices -> the plugin module that provides them (None: Hydra's own)
+LAUNCHERS = {"basic": None, "joblib": "hydra_plugins.hydra_joblib_launcher",
+             "submitit_local": "hydra_plugins.hydra_submitit_launcher",
+             "submitit_slurm": "hydra_plugins.hydra_submitit_launcher"}
+JOBS_FILE = "jobs.jsonl"  # in a sweep directory: one line per job run, {"run_dir", "exit_code"}
 _STAMP = datetime.now().strftime("%Y%m%d-%H%M%S")
 _log = logging.getLogger("hepi.train")
 _log.addHandler(logging.NullHandler())  # no handler of Hydra's (a removed run dir): no second print
@@ -72,6 +89,11 @@ def _help_template() -> str:
         "usage: hepi train [-m] [key=value ...]   (Hydra overrides)", "",
         __doc__.split("\n\n")[1], "",
         "choices:", *choices, "",
+        "experiments (each a sweep: hepi train -m experiment=NAME scale=SCALE; docs/EXPERIMENTS.md):",
+        f"  experiment=  {', '.join(_choices('experiment'))}",
+        f"  scale=       {', '.join(_choices('scale'))} (default cpu)",
+        "  hydra/launcher=joblib | submitit_local | submitit_slurm   (parallel; pip install -e '.[cluster]')",
+        "",
         "wall-clock budget and resume:",
         "  max_minutes=N    stop after N minutes of training + evaluation (null: no budget); the",
         "                   budget of this invocation: a resumed run gets all N minutes again",
@@ -123,6 +145,34 @@ def _resume(cfg: DictConfig, overrides: list[str], progress: bool) -> Trainer:
     return trainer
 
 
+def _flat(tree: Any, prefix: str = "") -> dict[str, Any]:
+    """{"a.b": leaf} of a nested dict (an empty dict is a leaf)."""
+    if isinstance(tree, dict) and tree:
+        return {k: v for key, value in tree.items() for k, v in _flat(value, f"{prefix}{key}.").items()}
+    return {prefix.rstrip("."): tree}
+
+
+def _resume_job(cfg: DictConfig, run_dir: Path, progress: bool) -> Trainer:
+    """The trainer of a sweep job that ran before in ``run_dir`` (its last.pt), with the config it had."""
+    from hepi.rl.trainer import Trainer
+
+    saved = OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"))
+    now = OmegaConf.to_container(cfg, resolve=True)
+    old, new = _flat(saved), _flat(now)
+    changed = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+    fixed = [k for k in changed if k.split(".")[0] not in RESUME_KEYS]
+    if fixed:
+        raise ValueError(f"{run_dir} holds a run of another config ({', '.join(fixed[:4])} differ); re-run "
+                         f"the sweep as it was, or move that run directory away to start it anew")
+    overrides = {k: now[k] for k in {c.split(".")[0] for c in changed}}
+    trainer = Trainer.from_checkpoint(run_dir / "last.pt", run_dir=run_dir, overrides=overrides,
+                                      progress=progress)
+    _say(f"resuming {run_dir} at iteration {trainer.iteration} ({trainer.frames} frames, "
+         f"{trainer.wall / 60:.1f} min of wall-clock so far)")
+    _say(_budget(trainer))
+    return trainer
+
+
 def _nothing_to_train(trainer: Trainer) -> str | None:
     """Why a resumed run has nothing left to train, with what to pass; None if it has."""
     cfg = trainer.cfg
@@ -145,8 +195,10 @@ def _discard(run_dir: Path, hydra_files: set[str] = HYDRA_FILES) -> None:
     shutil.rmtree(run_dir)
 
 
-def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bool = True) -> int:
-    """Train (or resume) one run described by the composed ``cfg`` in ``run_dir``; exit code."""
+def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bool = True,
+        sweep_job: bool = False) -> int:
+    """Train (or resume) one run described by the composed ``cfg`` in ``run_dir``; exit code.
+    A ``sweep_job`` whose ``run_dir`` holds last.pt resumes from it."""
     from hepi.rl.trainer import Trainer, TrainingDiverged
 
     run_dir = Path(run_dir)
@@ -154,6 +206,8 @@ def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bo
     try:
         if cfg.resume:
             trainer = _resume(cfg, overrides, progress)
+        elif sweep_job and (run_dir / "last.pt").is_file():
+            trainer = _resume_job(cfg, run_dir, progress)
         else:
             trainer = Trainer(OmegaConf.to_container(cfg, resolve=True), run_dir=run_dir, progress=progress)
     except (ValueError, FileNotFoundError) as exc:
@@ -199,6 +253,79 @@ def _missing_resume(argv: list[str]) -> str | None:
     return None
 
 
+def _choices(group: str) -> list[str]:
+    """The options of a config group: the names of its YAML files."""
+    return sorted(p.stem for p in (CONFIG_DIR / group).glob("*.yaml"))
+
+
+def _bad_sweep(argv: list[str]) -> str | None:
+    """The error of an unknown experiment, scale, ablation or launcher, an experiment without -m, or
+    a Slurm launcher without sbatch: one line naming what is valid or missing (None if fine)."""
+    given = {}
+    for arg in argv:
+        key, sep, value = arg.partition("=")
+        if sep:
+            given[key.lstrip("+~")] = value
+    multirun = "-m" in argv or "--multirun" in argv
+    experiment, experiments = given.get("experiment"), ", ".join(_choices("experiment"))
+    if experiment is not None and experiment not in _choices("experiment"):
+        return f"hepi train: unknown experiment {experiment!r}; choose one of: {experiments}"
+    for key in ("scale", "ablation"):
+        if key in given and experiment is None:
+            return f"hepi train: {key}= belongs to an experiment; add experiment=NAME ({experiments})"
+    if "scale" in given and given["scale"] not in _choices("scale"):
+        return f"hepi train: unknown scale {given['scale']!r}; choose one of: {', '.join(_choices('scale'))}"
+    if "ablation" in given:
+        studies = sorted(OmegaConf.load(CONFIG_DIR / "experiment" / "ablations.yaml").experiment.studies)
+        if experiment != "ablations":
+            return f"hepi train: ablation= belongs to experiment=ablations, not experiment={experiment}"
+        if given["ablation"] not in studies:
+            return f"hepi train: unknown ablation {given['ablation']!r}; choose one of: {', '.join(studies)}"
+    if experiment is not None and not multirun:
+        return (f"hepi train: experiment={experiment} is a sweep; run it with -m "
+                f"(hepi train -m experiment={experiment})")
+    launcher = given.get("hydra/launcher")
+    if launcher is not None:
+        if launcher not in LAUNCHERS:
+            return f"hepi train: unknown launcher {launcher!r}; choose one of: {', '.join(LAUNCHERS)}"
+        plugin = LAUNCHERS[launcher]
+        if plugin and importlib.util.find_spec(plugin) is None:
+            return (f"hepi train: hydra/launcher={launcher} needs its Hydra plugin: "
+                    f"pip install -e '.[cluster]' -c constraints.txt")
+        if launcher == "submitit_slurm" and shutil.which("sbatch") is None:
+            return ("hepi train: hydra/launcher=submitit_slurm needs Slurm's sbatch, which is not on PATH "
+                    "here; test the path with hydra/launcher=submitit_local")
+    return None
+
+
+class SweepJobs(Callback):
+    """Hydra callback of ``hepi train``: remembers, in the process that runs the sweep, where its
+    jobs write their exit codes (the sweep directory's jobs.jsonl), whichever process runs them."""
+
+    sweep: dict[str, Any] = {}
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        path = Path(config.hydra.sweep.dir) / JOBS_FILE
+        SweepJobs.sweep.update(dir=path.parent, offset=path.stat().st_size if path.is_file() else 0)
+
+
+def _record_job(sweep_dir: Path, run_dir: str, code: int) -> None:
+    """Append a job's exit code to its sweep's jobs.jsonl (one short line: atomic with O_APPEND)."""
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    with (sweep_dir / JOBS_FILE).open("a") as f:
+        f.write(json.dumps({"run_dir": str(run_dir), "exit_code": code}) + "\n")
+
+
+def _sweep_codes() -> list[int]:
+    """The exit codes the jobs of this invocation's sweep recorded."""
+    path = SweepJobs.sweep["dir"] / JOBS_FILE
+    if not path.is_file():
+        return []
+    with path.open() as f:
+        f.seek(SweepJobs.sweep["offset"])
+        return [json.loads(line)["exit_code"] for line in f if line.strip()]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hepi train``; argv are Hydra arguments (overrides, -m, --help, ...)."""
     import hydra
@@ -207,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
     from hydra.types import RunMode
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    error = _missing_resume(argv)
+    error = _missing_resume(argv) or _bad_sweep(argv)
     if error:
         print(error, file=sys.stderr)
         return 2
@@ -216,17 +343,22 @@ def main(argv: list[str] | None = None) -> int:
                                                        "template": _help_template()})
     store.store(group="hydra/job_logging", name="hepi", node=_JOB_LOGGING)
     # the primary config: configs/config.yaml with this help and log (command-line overrides win)
+    callbacks = {"hepi_sweep_jobs": {"_target_": f"{__name__}.SweepJobs"}}
     store.store(name="hepi_train", node={"defaults": ["config", {"override hydra/help": "hepi"},
-                                                      {"override hydra/job_logging": "hepi"}, "_self_"]})
+                                                      {"override hydra/job_logging": "hepi"}, "_self_"],
+                                         "hydra": {"callbacks": callbacks}})
     codes: list[int] = []
-    sweeps: set[Path] = set()
+    SweepJobs.sweep.clear()
 
     @hydra.main(config_path=str(CONFIG_DIR), config_name="hepi_train", version_base="1.3")
-    def _task(cfg: DictConfig) -> None:
+    def _task(cfg: DictConfig) -> int:
         hc = HydraConfig.get()
-        if hc.mode == RunMode.MULTIRUN:
-            sweeps.add(Path(hc.sweep.dir))
-        codes.append(run(cfg, hc.runtime.output_dir, list(hc.overrides.task)))
+        sweep_job = hc.mode == RunMode.MULTIRUN
+        code = run(cfg, hc.runtime.output_dir, list(hc.overrides.task), sweep_job=sweep_job)
+        if sweep_job:
+            _record_job(Path(hc.sweep.dir), hc.runtime.output_dir, code)
+        codes.append(code)
+        return code
 
     saved = sys.argv
     sys.argv = ["hepi train", *argv]
@@ -234,6 +366,7 @@ def main(argv: list[str] | None = None) -> int:
         _task()
     finally:
         sys.argv = saved
-    for sweep in sweeps:  # a sweep whose every run had a config error
-        _discard(sweep, {"multirun.yaml"})
+    if SweepJobs.sweep:  # the jobs may have run in other processes
+        codes = _sweep_codes()
+        _discard(SweepJobs.sweep["dir"], {"multirun.yaml", JOBS_FILE})  # every run had a config error
     return max(codes, default=0)

@@ -1,0 +1,164 @@
+"""The paper's experiments (configs/experiment/, configs/scale/): every experiment composes at every
+scale, job by job (Hydra compose, no run); one-line errors for bad input; a smoke sweep of 2 models
+x 2 seeds through joblib and submitit_local, with `hepi report` over it; a killed sweep resumes."""
+
+import inspect
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from omegaconf import OmegaConf
+
+from hepi.eval import experiment, report
+from hepi.nn.factory import POLICIES
+from hepi.rl import train_cli
+from hepi.rl.trainer import make_objective
+from hepi.tasks.registry import task_class
+
+EXPERIMENTS = train_cli._choices("experiment")
+STUDIES = sorted(OmegaConf.load(train_cli.CONFIG_DIR / "experiment" / "ablations.yaml").experiment.studies)
+SCALES = ("smoke", "cpu", "paper")
+CASES = [pytest.param(e, [], s, id=f"{e}-{s}") for e in EXPERIMENTS if e != "ablations" for s in SCALES]
+CASES += [pytest.param("ablations", [f"ablation={a}"], s, id=f"ablations-{a}-{s}")
+          for a in STUDIES for s in SCALES]
+
+
+def _jobs(params: dict) -> list[list[str]]:
+    """The overrides of every job of a sweep (one seed: seeds do not change what composes)."""
+    params = {k: ("0" if k == "seed" else v) for k, v in params.items()}
+    overrides = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()])
+    (batch,) = BasicSweeper.split_arguments(overrides, None)
+    return batch
+
+
+def _model_options(name: str) -> set[str]:
+    module, cls = POLICIES[name][0].split(":")
+    return set(inspect.signature(getattr(__import__(module, fromlist=[cls]), cls).__init__).parameters)
+
+
+def test_the_experiments_and_scales_are_the_papers():
+    assert EXPERIMENTS == ["ablations", "algo", "generalization", "main", "robustness"]
+    assert train_cli._choices("scale") == ["cpu", "paper", "smoke"]
+    assert STUDIES == ["attention", "cloth_spaces", "knn_k", "mp_steps", "ori_dim", "vn_k", "vn_k_rope"]
+
+
+@pytest.mark.parametrize("name, extra, scale", CASES)
+def test_every_experiment_composes_at_every_scale(name, extra, scale):
+    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
+        base = [f"experiment={name}", f"scale={scale}", *extra]
+        sweep = compose("config", overrides=base, return_hydra_config=True)
+        assert sweep.hydra.runtime.choices.preset == ("paper" if scale == "paper" else "cpu")
+        study = f"-{extra[0].split('=')[1]}" if extra else ""
+        assert sweep.hydra.sweep.dir == f"runs/{name}{study}-{scale}"  # fixed: a re-run resumes
+        jobs = _jobs(OmegaConf.to_container(sweep.hydra.sweeper.params, resolve=True))
+        assert jobs
+        for job in jobs:
+            cfg = OmegaConf.to_container(compose("config", overrides=[*base, *job]), resolve=True)
+            assert cfg["scale"] == scale and cfg["experiment"]["name"] == name
+            if scale == "smoke":
+                assert (cfg["num_envs"], cfg["total_frames"], cfg["model"]["options"]["hidden"]) == (2, 1, 8)
+            assert set(cfg["model"]["options"]) <= _model_options(cfg["model"]["name"]), job
+            cls = task_class(cfg["task"]["id"])
+            trained = cls.resolve_options(**cfg["task"]["options"])
+            assert cfg["rollout_steps"] % cls.HORIZON == 0
+            assert cfg["minibatch_size"] <= cfg["num_envs"] * cfg["rollout_steps"]
+            make_objective(dict(cfg["algo"]))
+            for key in cfg["experiment"]["cell"]:
+                assert OmegaConf.select(OmegaConf.create(cfg), key) is not None, (job, key)
+            for options, _ in experiment.expand(cfg["experiment"]["evals"], cls.NAME, trained):
+                cls.resolve_options(**{**cfg["task"]["options"], **options})
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["-m", "experiment=nope"], "unknown experiment 'nope'; choose one of: ablations, algo"),
+    (["experiment=main"], "is a sweep; run it with -m"),
+    (["-m", "experiment=main", "scale=huge"], "unknown scale 'huge'; choose one of: cpu, paper, smoke"),
+    (["scale=cpu"], "scale= belongs to an experiment"),
+    (["-m", "experiment=ablations", "ablation=nope"], "unknown ablation 'nope'; choose one of: attention"),
+    (["-m", "experiment=main", "ablation=knn_k"], "ablation= belongs to experiment=ablations"),
+    (["-m", "experiment=main", "hydra/launcher=ray"], "unknown launcher 'ray'; choose one of: basic, joblib"),
+])
+def test_bad_experiment_input_is_one_line(argv, says, capsys):
+    assert train_cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert says in err and err.count("\n") == 1
+
+
+def test_slurm_without_sbatch_and_a_missing_plugin_are_one_line(monkeypatch, capsys):
+    monkeypatch.setattr(train_cli.shutil, "which", lambda name: None)
+    assert train_cli.main(["-m", "experiment=main", "hydra/launcher=submitit_slurm"]) == 2
+    err = capsys.readouterr().err
+    assert "needs Slurm's sbatch, which is not on PATH" in err and err.count("\n") == 1
+    monkeypatch.setattr(train_cli.importlib.util, "find_spec", lambda name: None)
+    assert train_cli.main(["-m", "experiment=main", "hydra/launcher=joblib"]) == 2
+    assert "pip install -e '.[cluster]'" in capsys.readouterr().err
+
+
+def _sweep(tmp_path, launcher: str) -> Path:
+    pytest.importorskip("hydra_plugins.hydra_joblib_launcher" if launcher == "joblib"
+                        else "hydra_plugins.hydra_submitit_launcher")
+    extra = ["hydra.launcher.n_jobs=2"] if launcher == "joblib" else []
+    argv = ["-m", "experiment=main", "scale=smoke", f"runs_root={tmp_path}", f"hydra/launcher={launcher}",
+            *extra]
+    assert train_cli.main(argv) == 0
+    sweep = tmp_path / "main-smoke"
+    jobs = [json.loads(line) for line in (sweep / "jobs.jsonl").read_text().splitlines()]
+    assert len(jobs) == 4 and {j["exit_code"] for j in jobs} == {0}
+    return sweep
+
+
+@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+def test_a_smoke_sweep_through_a_parallel_launcher_and_its_report(launcher, tmp_path, capsys):
+    sweep = _sweep(tmp_path, launcher)
+    runs = sorted(p.name for p in sweep.iterdir() if (p / "last.pt").is_file())
+    assert runs == [f"model={m},seed={s},task=rigid-sliding" for m in ("hepi", "transformer") for s in (0, 1)]
+    out = tmp_path / "report"
+    assert report.main([str(sweep), "--out", str(out), "--reps", "200"]) == 0
+    names = {p.name for p in out.iterdir()}
+    for stem in ("final", "overall"):
+        assert {f"{stem}.md", f"{stem}.csv"} <= names
+    for fig in ("final-return", "final-success", "curves-rigid-sliding-return",
+                "curves-rigid-sliding-success"):
+        assert {f"{fig}.png", f"{fig}.pdf"} <= names and (out / f"{fig}.png").stat().st_size > 5000
+    index = (out / "index.md").read_text()
+    linked = [name for name in names if name.endswith((".png", ".md")) and name != "index.md"]
+    assert all(f"({name})" in index for name in linked)
+    assert "| rigid-sliding | hepi + trpl | 2 |" in (out / "final.md").read_text()
+
+
+def _log(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+
+
+def test_a_killed_sweep_resumes_from_each_runs_last_checkpoint(tmp_path, capsys):
+    argv = ["-m", "experiment=main", "scale=smoke", f"runs_root={tmp_path}", "model=hepi", "seed=0",
+            "total_frames=2000"]  # one job of 10 iterations
+    run_dir = tmp_path / "main-smoke" / "model=hepi,seed=0,task=rigid-sliding"
+    proc = subprocess.Popen([sys.executable, "-m", "hepi.cli", "train", *argv], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not (run_dir / "last.pt").is_file() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = _log(run_dir)
+    assert before and before[-1]["frames"] < 2000  # killed mid-run
+    assert train_cli.main(argv) == 0
+    after = _log(run_dir)
+    assert [r["frames"] for r in after] == list(range(200, 2001, 200))
+    assert after[0] == before[0]  # the first iteration was kept, not trained again
+    assert "resuming" in (run_dir / "train_cli.log").read_text()
+    # a run directory of another config is not resumed into
+    saved = OmegaConf.load(run_dir / "config.yaml")
+    saved.gamma = 0.5
+    OmegaConf.save(saved, run_dir / "config.yaml")
+    assert train_cli.main(argv) == 2
+    assert "holds a run of another config (gamma differ)" in capsys.readouterr().err
