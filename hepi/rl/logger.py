@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 from torch.utils.tensorboard import SummaryWriter
@@ -30,12 +31,14 @@ class Logger:
             self.writer.flush()
 
     def truncate(self, max_frames: int) -> None:
-        """Drop records beyond ``max_frames`` (a resumed run rewrites what came after its checkpoint)."""
+        """Drop records beyond ``max_frames`` (a resumed run rewrites what came after its checkpoint)
+        and a last line torn by a kill; the file is replaced atomically."""
         if not self.path.exists():
             return
-        lines = [ln for ln in self.path.read_text().splitlines() if ln.strip()]
-        kept = [ln for ln in lines if json.loads(ln)["frames"] <= max_frames]
-        self.path.write_text("".join(ln + "\n" for ln in kept))
+        kept = [r for r in read_log(self.run_dir) if r["frames"] <= max_frames]
+        tmp = self.path.with_suffix(".jsonl.tmp")
+        tmp.write_text("".join(json.dumps(r) + "\n" for r in kept))
+        os.replace(tmp, self.path)
 
     def close(self) -> None:
         if self.writer is not None:
@@ -43,6 +46,18 @@ class Logger:
 
 
 def read_log(run_dir: str | Path) -> list[dict]:
-    """All records of a run's log.jsonl."""
+    """All records of a run's log.jsonl; a last line cut short (the run was killed while writing it)
+    is left out. Raises ValueError naming the file and line for a corrupt line before the last."""
     path = Path(run_dir) / "log.jsonl"
-    return [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()]
+    text = path.read_text()
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    records = []
+    for i, line in enumerate(lines):
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError as exc:
+            if i == len(lines) - 1 and not text.endswith("\n"):
+                break  # torn by a kill mid-write: the record after the last complete one
+            raise ValueError(f"{path}:{i + 1}: not a JSON record ({exc.msg}); expected one JSON object "
+                             f"per line, written by hepi train") from exc
+    return records

@@ -20,6 +20,7 @@ import ctypes
 import inspect
 import json
 import math
+import os
 import shlex
 import time
 from pathlib import Path
@@ -312,8 +313,8 @@ class Trainer:
         if self.run_dir is None:
             raise ValueError("run_dir is needed to train (checkpoints and logs)")
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg))
-        (self.run_dir / "task.json").write_text(json.dumps(self.task_record(), indent=2) + "\n")
+        _write(self.run_dir / "config.yaml", OmegaConf.to_yaml(self.cfg))
+        _write(self.run_dir / "task.json", json.dumps(self.task_record(), indent=2) + "\n")
         logger = Logger(self.run_dir, tensorboard=self.cfg.get("tensorboard", True))
         logger.truncate(self.frames)  # a resumed run rewrites what followed its checkpoint
         self._snapshot = self.state_dict()
@@ -378,6 +379,13 @@ class Trainer:
         self.wall += time.perf_counter() - start
         scalars["time/wall_s"] = self.wall  # training + evaluation, summed over resumes
         return scalars
+
+
+def _write(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (a kill leaves the old file or the new one, whole)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def _count(n: int) -> str:
