@@ -108,6 +108,14 @@ def test_report_refuses_a_cell_of_different_final_evaluations(tmp_path, capsys):
     assert "mixes final evaluations: eval.json" in err and err.count("\n") == 1
 
 
+def test_report_refuses_a_seed_twice_in_a_cell(tmp_path, capsys):
+    for _ in range(2):
+        _fake_run(tmp_path, "rigid-sliding", "hepi", 0, [(-1.0, 0.0)])
+    assert report.main([str(tmp_path), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "has two runs of seed 0" in err and err.count("\n") == 1
+
+
 def test_generalization_table_and_robustness_heat_map(tmp_path):
     gen = {"name": "generalization", "cell": ["task.options.shapes"]}
     unseen = {}

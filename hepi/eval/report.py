@@ -6,7 +6,8 @@ A run directory holds config.yaml and log.jsonl (written by ``hepi train``) and 
 algorithm and the experiment's own cell keys (``experiment.cell``: the training shapes, an
 ablated option, a PPO arm); seeds are the samples. A cell whose runs differ in anything else of
 their task (shapes, features, ...), model or algorithm is refused, and so is one whose final
-scores come from different evaluations: each number says which evaluation it comes from.
+scores come from different evaluations (each number says which evaluation it comes from) or that
+holds a seed twice.
 
 Writes into ``--out``: final.{md,csv} (IQM and 95% stratified-bootstrap CIs per cell),
 overall.{md,csv} (per method over tasks), final-{return,success}.{png,pdf} (bars),
@@ -113,12 +114,18 @@ def label(run_or_cell: dict) -> str:
 
 def cells_of(runs: list[dict]) -> dict[tuple, list[dict]]:
     """Runs grouped by (task, model, algo, variant); ReportError if a cell mixes runs of different
-    task options (shapes, features, ...), model options, algorithm settings or final evaluations."""
+    task options (shapes, features, ...), model options, algorithm settings or final evaluations,
+    or holds a seed twice (the same run in two sweeps)."""
     cells: dict[tuple, list[dict]] = defaultdict(list)
     for r in runs:
         cells[(r["task"], r["model"], r["algo"], r["variant"])].append(r)
     for key, rs in cells.items():
-        first = rs[0]
+        first, seeds = rs[0], {}
+        for r in rs:
+            if r["seed"] in seeds:
+                raise ReportError(f"cell {key[0]} / {label(first)} has two runs of seed {r['seed']}: "
+                                  f"{seeds[r['seed']]} and {r['dir']}; report them apart")
+            seeds[r["seed"]] = r["dir"]
         for r in rs[1:]:
             for field, what in (("options", "task option"), ("model_options", "model option"),
                                 ("algo_cfg", "algorithm setting")):
