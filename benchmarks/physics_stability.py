@@ -93,7 +93,7 @@ def run_task(task_id: str, episodes: int, num_envs: int, seed: int, progress: Pr
             flip = rng.random(action.shape) < RESAMPLE_P
             action = np.where(flip, rng.choice([-1.0, 1.0], size=action.shape), action)
             values = checks(task)  # state before the step (the last step's state is checked below)
-            obs, reward, _, _ = task.step(torch.from_numpy(action).float())
+            obs, reward, *_ = task.step(torch.from_numpy(action).float())
             nonfinite += int((~torch.isfinite(obs.obj.pos)).any() or (~torch.isfinite(reward)).any())
             for key, value in values.items():
                 samples.setdefault(key, []).append(value)

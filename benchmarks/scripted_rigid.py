@@ -33,7 +33,7 @@ def run(task_id: str, episodes: int, seed: int) -> dict:
     for step in range(task.HORIZON):
         if step == task.HORIZON - 1:
             dist, angle = task.pose_errors()  # the state the last action starts from
-        obs, reward, _, info = task.step(policy(obs))
+        obs, reward, _, _, info = task.step(policy(obs))
         ret += reward
     success = info["success"].numpy()
     names = np.array(task.shapes)[task.env_shape]

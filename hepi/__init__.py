@@ -2,7 +2,7 @@
 
     env = hepi.make("rigid-sliding", num_envs=64, seed=0)
     obs = env.reset()
-    obs, reward, done, info = env.step(action)
+    obs, reward, terminated, truncated, info = env.step(action)
 """
 
 from hepi.tasks.registry import list_tasks, make

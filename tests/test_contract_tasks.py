@@ -76,11 +76,12 @@ def test_reset_and_steps_under_zero_and_random_actions_fit_the_spec(task):
     zero = torch.zeros(task.num_envs, *task.action_shape)
     actions = [zero, zero.double(), *random_actions(task, 3, seed=0), *random_actions(task, 2, 1, scale=5.0)]
     for t, action in enumerate(actions, start=1):  # float64 accepted, beyond [-1, 1] clamped
-        obs, reward, done, info = task.step(action)
+        obs, reward, terminated, truncated, info = task.step(action)
         assert_fits_spec(obs, task)
         assert reward.shape == (task.num_envs,) and reward.dtype == torch.float32
         assert torch.isfinite(reward).all()
-        assert done.shape == (task.num_envs,) and done.dtype == torch.bool and not done.any()
+        for flag in (terminated, truncated):  # no early end; the horizon is still ahead
+            assert flag.shape == (task.num_envs,) and flag.dtype == torch.bool and not flag.any()
         assert info["episode_step"] == t and isinstance(info["instabilities"], int)
         assert info["success"].shape == (task.num_envs,) and info["success"].dtype == torch.bool
         assert set(info["reward_terms"]) == set(task.REWARD_WEIGHTS)
@@ -96,7 +97,7 @@ def test_same_seed_same_observations_and_rewards_other_seed_other_scenes(task):
         obs = [other.reset()]
         rewards = []
         for a in acts:
-            o, r, _, _ = other.step(a)
+            o, r, *_ = other.step(a)
             obs.append(o)
             rewards.append(r)
         runs.append((obs, torch.stack(rewards)))

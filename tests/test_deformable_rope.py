@@ -126,13 +126,13 @@ def test_rope_closing_step_reward_weights():
     w = task.REWARD_WEIGHTS
     for step in range(1, task.HORIZON + 1):
         action = torch.from_numpy(rng.uniform(-1.2, 1.2, (2, 2, 1, 2))).float()
-        _, reward, done, info = task.step(action)
+        _, reward, terminated, truncated, info = task.step(action)
         if step in (1, task.HORIZON - 20, task.HORIZON - 19, task.HORIZON):
             last = step > task.HORIZON - 20
             t = info["reward_terms"]
             expect = 0.02 * sum(w[k][1 if last else 0] * t[k].double() for k in w)
             assert torch.allclose(reward.double(), expect, rtol=1e-5, atol=1e-6)
-            assert bool(done.all()) == (step == task.HORIZON)
+            assert not terminated.any() and bool(truncated.all()) == (step == task.HORIZON)
         assert info["instabilities"] == 0
 
 

@@ -129,9 +129,9 @@ def _scripted_episode(task, obs: Graph) -> tuple[Tensor, Tensor]:
     rewards = []
     for _ in range(task.HORIZON):
         action = (-5.0 / task.ACTION_SCALE * obs.act.vec[:, :, :1, :2]).clamp(-1.0, 1.0)
-        obs, reward, done, info = task.step(action)
+        obs, reward, terminated, truncated, info = task.step(action)
         rewards.append(reward)
-    assert bool(done.all())
+    assert bool(truncated.all()) and not terminated.any()  # the time limit
     return torch.stack(rewards), info["success"]
 
 

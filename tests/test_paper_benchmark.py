@@ -65,7 +65,7 @@ def actuator_only_success(task, vector: str) -> float:
         a[:, 0, 0] = (-3.0 * act[:, names.index("pos"), :dim]).clamp(-1, 1)
         v2 = act[:, names.index(vector), :dim]
         a[:, 0, 1] = v2 / v2.norm(dim=-1, keepdim=True).clamp_min(1e-6)
-        obs, _, _, info = task.step(a)
+        obs, _, _, _, info = task.step(a)
     return info["success"].float().mean().item()
 
 

@@ -79,6 +79,32 @@ def test_interrupted_and_resumed_run_matches_uninterrupted(full_run, tmp_path):
     assert any(moved)
 
 
+def test_collect_does_not_bootstrap_the_time_limit():
+    """GAE treats the horizon's truncation as terminal, as when docs/RESULTS.md was measured: with
+    every value 10, an episode's last step returns its reward alone, the step before bootstraps."""
+    trainer = Trainer(_cfg(), progress=False)
+    with torch.no_grad():
+        trainer.critic.outer[-1].weight.zero_()
+        trainer.critic.outer[-1].bias.fill_(10.0)
+    steps, step = [], trainer.task.step
+
+    def spy(action):
+        steps.append(step(action))
+        return steps[-1]
+
+    trainer.task.step = spy
+    batch, _ = trainer.collect()
+    T, B, H = trainer.cfg["rollout_steps"], trainer.task.num_envs, trainer.task.HORIZON
+    rewards = torch.stack([s[1] for s in steps]).double()
+    terminated, truncated = torch.stack([s[2] for s in steps]), torch.stack([s[3] for s in steps])
+    assert not terminated.any() and truncated.sum() == B * (T // H) and truncated[-1].all()
+    returns = batch.returns.view(T, B).double()
+    torch.testing.assert_close(returns[truncated], rewards[truncated], atol=1e-5, rtol=0)
+    gamma, lam = trainer.cfg["gamma"], trainer.cfg["lam"]
+    before = rewards[H - 2] + gamma * 10 + gamma * lam * (rewards[H - 1] - 10)
+    torch.testing.assert_close(returns[H - 2], before, atol=1e-4, rtol=0)
+
+
 def test_eval_writes_json_with_fixed_scenes(full_run):
     _, run_dir = full_run
     assert evaluate.main([str(run_dir), "--num-envs", "2"]) == 0

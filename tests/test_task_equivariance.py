@@ -135,8 +135,8 @@ def test_rotating_a_saved_scene_rotates_the_action_and_the_next_state(task_id):
     assert err < tol, f"policy equivariance error {err:.2e}"
     # the physics: small actions (no clamp, no force limit), the second scene's action turned
     u = scale * act_a / act_a.abs().max()
-    _, rew_a, _, _ = a.step(u)
-    _, rew_b, _, _ = b.step(u @ r.T)
+    _, rew_a, *_ = a.step(u)
+    _, rew_b, *_ = b.step(u @ r.T)
     rotate_scene(a, rot)
     np.testing.assert_allclose(b.qpos, a.qpos, atol=1e-6)
     np.testing.assert_allclose(b.qvel, a.qvel, atol=1e-5)

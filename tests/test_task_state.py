@@ -21,9 +21,9 @@ def actions(task, n: int, seed: int) -> list[torch.Tensor]:
 def rollout(task, acts):
     out = []
     for a in acts:
-        obs, reward, done, info = task.step(a)
+        obs, reward, terminated, truncated, info = task.step(a)
         out.append((obs.obj.vec.clone(), obs.act.vec.clone(), obs.critic.vec.clone(), reward.clone(),
-                    done.clone(), info["success"].clone()))
+                    terminated.clone(), truncated.clone(), info["success"].clone()))
     return out
 
 

@@ -29,15 +29,15 @@ def test_reset_repeats_the_same_scenes():
     assert torch.equal(task.reset().obj.pos, first)
 
 
-def test_horizon_done_and_auto_reset():
+def test_the_horizon_truncates_and_auto_resets():
     task = hepi.make("rigid-sliding", 4, seed=0, shapes=("hexagon",))
     task.reset()
     a = zero_action(task)
     before = None
     for t in range(1, task.HORIZON + 1):
-        obs, reward, done, info = task.step(a)
-        assert info["episode_step"] == t
-        assert bool(done.all()) == (t == task.HORIZON) and bool(done.any()) == (t == task.HORIZON)
+        obs, reward, terminated, truncated, info = task.step(a)
+        assert info["episode_step"] == t and not terminated.any()  # no early end: only the time limit
+        assert bool(truncated.all()) == (t == task.HORIZON) and bool(truncated.any()) == (t == task.HORIZON)
         if t == task.HORIZON - 1:
             before = obs.obj.pos
     assert task.episode_step == 0
@@ -50,7 +50,7 @@ def test_last_step_weights_and_dt_scaling():
     task.reset()
     acts = random_actions(task, task.HORIZON, seed=2)
     for t, a in enumerate(acts, start=1):
-        _, reward, _, info = task.step(a)
+        _, reward, _, _, info = task.step(a)
         terms = info["reward_terms"]
         last = t > task.HORIZON - 2
         w = {"goal": 4.0 if last else 0.8, "rot": 2.0 if last else 0.4, "obj_vel": 0.1, "action_rate": 0.002}
@@ -115,11 +115,11 @@ def test_blow_up_resets_env_and_is_counted(tmp_path, monkeypatch):
     task.reset()
     task.qvel[1, 0] = 1e9  # a huge velocity: MuJoCo warns / the state leaves its bounds
     task.qpos[2, 1] = np.nan
-    obs, reward, _, info = task.step(zero_action(task))
+    obs, reward, _, _, info = task.step(zero_action(task))
     assert info["instabilities"] == 2 and task.total_instabilities == 2
     assert torch.isfinite(reward).all() and torch.isfinite(obs.obj.pos).all()
     assert np.abs(task.qpos[[1, 2], :2]).max() <= 1.0 + 1e-9  # back inside the sample space
-    _, _, _, info = task.step(zero_action(task))
+    _, _, _, _, info = task.step(zero_action(task))
     assert info["instabilities"] == 0 and task.total_instabilities == 2
 
 

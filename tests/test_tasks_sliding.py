@@ -158,8 +158,8 @@ def test_scene_rotation_rotates_observations_and_keeps_rewards(rule):
     for _ in range(5):
         a = (torch.rand(4, *base.action_shape, generator=g) * 2 - 1) * 0.7  # turned, still inside the clamp
         a_turned = a @ torch.from_numpy(rot2.T).float()
-        o1, r1, _, _ = base.step(a)
-        o2, r2, _, _ = turned.step(a_turned)
+        o1, r1, *_ = base.step(a)
+        o2, r2, *_ = turned.step(a_turned)
         tol = dict(atol=2e-5, rtol=0)
         torch.testing.assert_close(o2.obj.pos, o1.obj.pos @ rot3.T, **tol)
         torch.testing.assert_close(o2.obj.vec, o1.obj.vec @ rot3.T, **tol)

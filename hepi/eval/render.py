@@ -104,7 +104,7 @@ def render_rollout(
             job = bar.add_task("", total=episodes * task.HORIZON)
             for _ in range(episodes):
                 for step in range(task.HORIZON):
-                    obs, _, _, _ = task.step(policy(obs))
+                    obs, *_ = task.step(policy(obs))
                     if step < task.HORIZON - 1:  # the last step's obs is already the next episode's
                         frames.append(snapshot())
                     bar.advance(job)

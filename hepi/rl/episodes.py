@@ -32,11 +32,11 @@ def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str
     for _ in range(task.spec.horizon):
         seen = obs if transform is None else transform(obs)
         mean, _ = policy.mean_std(normalizer(seen).to(device))
-        obs, reward, done, info = task.step(mean.float().cpu())
+        obs, reward, terminated, truncated, info = task.step(mean.float().cpu())
         ret += reward.double()
         for k, v in info["reward_terms"].items():
             terms[k] = terms.get(k, torch.zeros(B, dtype=torch.float64)) + v.double()
-    if not bool(done.all()):
+    if not bool((terminated | truncated).all()):
         raise RuntimeError(f"evaluation ran {task.spec.horizon} steps but the episode did not end")
     policy.train(was_training)
     out = {

@@ -14,8 +14,9 @@ def gae(rewards: Tensor, values: Tensor, dones: Tensor, last_value: Tensor, gamm
         ) -> tuple[Tensor, Tensor]:
     """Generalized advantage estimation over a [T, B] rollout.
 
-    rewards, values: [T, B] float; dones: [T, B] bool (True: the episode ended at that step, the
-    next value is not bootstrapped); last_value: [B], the value of the observation after step T-1.
+    rewards, values: [T, B] float; dones: [T, B] bool (True: the episode ended at that step,
+    terminated or truncated by the time limit alike, and the next value is not bootstrapped);
+    last_value: [B], the value of the observation after step T-1.
     Returns (advantages, returns), each [T, B], with returns = advantages + values.
     """
     T = rewards.shape[0]
@@ -68,7 +69,8 @@ class Rollout:
 
     def add(self, obs: Graph, action: Tensor, log_prob: Tensor, mean: Tensor, var: Tensor,
             value: Tensor, reward: Tensor, done: Tensor) -> None:
-        """Store one step; obs is the graph the action was taken in. Shapes [B, ...]."""
+        """Store one step; obs is the graph the action was taken in, done whether the episode ended
+        at this step (terminated | truncated: no bootstrap, see :func:`gae`). Shapes [B, ...]."""
         self.steps.append(dict(obs=obs, action=action, log_prob=log_prob, mean=mean, var=var,
                                value=value, reward=reward, done=done))
 

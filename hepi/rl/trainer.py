@@ -152,7 +152,10 @@ class Trainer:
             eps = torch.randn(mean.shape, generator=self.generator).to(self.device)
             action = mean + std * eps
             var = std**2
-            obs, reward, done, info = task.step(action.float().cpu())
+            obs, reward, terminated, truncated, info = task.step(action.float().cpu())
+            # the time limit (truncated) is treated as terminal: GAE does not bootstrap it
+            # (docs/EXTENDING.md, "The time limit"); the results of docs/RESULTS.md were measured so
+            done = terminated | truncated
             logp = log_prob(flat(mean), flat(var), flat(action))
             roll.add(nobs, action, logp, mean, var, value, reward.to(self.device), done.to(self.device))
             instabilities += info["instabilities"]

@@ -26,10 +26,12 @@ Hooks
     restore_scene()                             after set_state: rebuild what derives from the
                                                 SCENE_STATE arrays (caches, target keypoints)
 
-Step semantics: reward = dt * sum_k w_k term_k with dt = env_dt() = DECIMATION * PHYSICS_DT and
-the "last" weights on the final N_LAST steps of the episode. All envs share one episode clock;
-at the horizon ``done`` is all-True and every env is reset (new scenes from the task's RNG,
-then the warm-up), so the returned obs is the first obs of the new episodes. ``reset()``
+Step semantics: ``step`` returns ``obs, reward, terminated, truncated, info`` (Gymnasium 1.x's
+order). reward = dt * sum_k w_k term_k with dt = env_dt() = DECIMATION * PHYSICS_DT and the
+"last" weights on the final N_LAST steps of the episode. No task ends an episode early, so
+``terminated`` is all-False; all envs share one episode clock, and at the horizon (a time limit)
+``truncated`` is all-True and every env is reset (new scenes from the task's RNG, then the
+warm-up), so the returned obs is the first obs of the new episodes. ``reset()``
 re-seeds the RNG, so it gives the same scenes every time. An env whose physics blows up
 (MuJoCo warning, non-finite or huge qpos/qvel) is reset to a new scene in place, keeps the
 shared clock, and is counted in ``info["instabilities"]`` and ``self.total_instabilities``.
@@ -194,12 +196,15 @@ class BatchedTask:
         self.episode_step = 0
         return self.observe()
 
-    def step(self, action: torch.Tensor) -> tuple[Graph, torch.Tensor, torch.Tensor, dict[str, Any]]:
+    def step(self, action: torch.Tensor
+             ) -> tuple[Graph, torch.Tensor, torch.Tensor, torch.Tensor, dict[str, Any]]:
         """Advance every env by one env step.
 
         action: float32/float64 CPU tensor [num_envs, A, n_vec, dim], clamped to [-1, 1].
-        Returns obs (Graph), reward [B] float32, done [B] bool, info with "success" [B] bool,
-        "reward_terms" {term: [B] float32 raw values}, "instabilities" (int) and "episode_step".
+        Returns obs (Graph; after the horizon, the first obs of the new episodes), reward [B]
+        float32, terminated [B] bool (all False: no task ends an episode early), truncated [B] bool
+        (all True at the horizon, the time limit), info with "success" [B] bool, "reward_terms"
+        {term: [B] float32 raw values}, "instabilities" (int) and "episode_step".
         """
         act = self._check_action(action)
         act = np.clip(act, -1.0, 1.0) * self.ACTION_SCALE
@@ -224,13 +229,14 @@ class BatchedTask:
             "instabilities": int(unstable.size),
             "episode_step": self.episode_step,
         }
-        done_flag = self.episode_step >= self.HORIZON
-        if done_flag:
+        time_limit = self.episode_step >= self.HORIZON
+        if time_limit:
             self._reset_envs(self.all_ids)
             self.episode_step = 0
         obs = self.observe()
-        done = torch.full((self.num_envs,), done_flag, dtype=torch.bool)
-        return obs, torch.from_numpy(reward.astype(np.float32)), done, info
+        terminated = torch.zeros(self.num_envs, dtype=torch.bool)
+        truncated = torch.full((self.num_envs,), time_limit, dtype=torch.bool)
+        return obs, torch.from_numpy(reward.astype(np.float32)), terminated, truncated, info
 
     def get_state(self) -> dict[str, Any]:
         """The state of every env: a dict of copies (numpy arrays [num_envs, ...] and counters).

@@ -215,6 +215,6 @@ def success_rate(task, episodes: int | None = None) -> float:
     obs = task.reset()
     for _ in range(rounds):
         for _ in range(task.HORIZON):
-            obs, _, done, info = task.step(policy(obs))
+            obs, _, _, _, info = task.step(policy(obs))
         wins += int(info["success"].sum())
     return wins / (rounds * task.num_envs)

@@ -97,7 +97,7 @@ def run_scripted(task, episodes: int | None = None) -> dict[str, float]:
     for _ in range(episodes // task.num_envs):
         ret = torch.zeros(task.num_envs)
         for _ in range(task.HORIZON):
-            _, reward, done, info = task.step(controller(task))
+            _, reward, _, _, info = task.step(controller(task))
             ret += reward
         successes.append(info["success"])
         returns.append(ret)
