@@ -1,11 +1,19 @@
-"""Physics stability of the deformable tasks under random full-magnitude actions.
+"""Physics stability of every task under random full-magnitude actions.
 
 Every action component is +-1 (the clamp's limit), each resampled with probability 0.2 per env
-step, so grippers travel at full speed in random directions for several steps at a time. Per env
-step the script counts physics blow-ups (the engine's resets), non-finite observations, rope
-length change (rope tasks), cloth edge strain, and tunnelling: a rope centreline inside the
-cylinder deeper than the rope's radius (rope-closing: the rope overlaps the solid by more than
-its own thickness) or the beam's axis piercing a cloth triangle (cloth-hanging).
+step, so grippers, rods and objects travel at full speed in random directions for several steps
+at a time. Per env step the script counts physics blow-ups (the engine's resets), non-finite
+observations and tunnelling, and records the worst and 99th percentile of each check:
+
+* rope tasks: rope length change, and tunnelling as a rope centreline inside the cylinder deeper
+  than the rope's radius (rope-closing: the rope overlaps the solid by more than its own thickness);
+* cloth-hanging: edge strain, and tunnelling as the beam's axis piercing a cloth triangle;
+* rigid tasks: the deepest contact penetration (MuJoCo's contact distances, recomputed per env
+  with mj_forward), tunnelling as a penetration deeper than half the object's thickness (in
+  rigid-pushing also the rod's radius: its axis inside the object); rigid-insertion also counts
+  the object's centre crossing the plate's mid-plane over the plate while off the hole's pose by
+  more than the clearance (a pass through the plate between two checks). Rigid-sliding and
+  rigid-insertion-two-agents have no contact pairs (their penetration is 0 by construction).
 
     python benchmarks/physics_stability.py                    # 1000 episodes per task
     python benchmarks/physics_stability.py --episodes 64 --tasks rope-closing   # quick check
@@ -19,6 +27,7 @@ import platform
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import torch
 from rich.progress import Progress
@@ -28,7 +37,8 @@ from hepi.tasks.rope import ROPE_RADIUS
 
 RESAMPLE_P = 0.2
 RESULTS = Path(__file__).parent / "results" / "physics_stability.json"
-TASKS = ("rope-closing", "rope-shaping", "cloth-hanging")
+TASKS = ("rope-closing", "rope-shaping", "cloth-hanging", "rigid-sliding", "rigid-pushing", "rigid-insertion",
+         "rigid-insertion-two-agents")
 
 
 def rope_checks(task) -> dict[str, np.ndarray]:
@@ -74,9 +84,63 @@ def cloth_checks(task) -> dict[str, np.ndarray]:
     return {"edge_strain": np.abs(task.edge_strain(pos)).max(axis=1), "tunnelled": pierced.astype(float)}
 
 
+class RigidChecks:
+    """Per env: the deepest contact penetration (m) and tunnelling (see the module docstring)."""
+
+    def __init__(self, task) -> None:
+        self.task = task
+        self.data = mujoco.MjData(task.model)  # every env's model has the same MjData layout
+        self.prev_z: np.ndarray | None = None  # rigid-insertion: the object's height at the last check
+
+    def penetration(self) -> np.ndarray:
+        """[B] the deepest penetration of any contact (m, 0 without contact)."""
+        batch, data, out = self.task.batch, self.data, np.zeros(self.task.num_envs)
+        for i in range(self.task.num_envs):
+            batch.get_data(i, data)
+            mujoco.mj_forward(batch.get_model(i), data)  # contacts of the current state
+            if data.ncon:
+                out[i] = max(0.0, -float(data.contact.dist[: data.ncon].min()))
+        return out
+
+    def crossed_the_plate(self) -> np.ndarray:
+        """[B] rigid-insertion: the object's centre went below the plate's mid-plane since the last
+        check, over the plate (|x|, |y| < its half size) with an outline vertex outside the hole."""
+        from hepi.tasks.rigid_insertion import HOLE_CLEARANCE, HOLE_HALF_SIZE
+        from hepi.tasks.rotations import rotation_2d
+        from hepi.tasks.shapes import points_in_polygon
+
+        task = self.task
+        pos = task.qpos[:, :3]
+        prev, self.prev_z = self.prev_z, pos[:, 2].copy()
+        if prev is None:
+            return np.zeros(task.num_envs, dtype=bool)
+        crossed = (prev >= 0.0) & (pos[:, 2] < 0.0) & (np.abs(pos[:, :2]) < HOLE_HALF_SIZE).all(axis=1)
+        goal_yaw = np.arctan2(task.goal_heading[:, 1], task.goal_heading[:, 0])
+        for i in np.flatnonzero(crossed):  # the outline in the plate's frame, inside the cut-out?
+            shape = task.shape_objs[task.env_shape[i]]
+            world = shape.outline @ rotation_2d(task.qpos[i, 3]).T + pos[i, :2]
+            local = (world - task.goal_pos[i, :2]) @ rotation_2d(goal_yaw[i])
+            crossed[i] = not points_in_polygon(local, shape.hole_outline(HOLE_CLEARANCE)).all()
+        return crossed
+
+    def __call__(self, task) -> dict[str, np.ndarray]:
+        depth = self.penetration()
+        tunnelled = depth > task.thickness / 2
+        if task.NAME == "rigid-pushing":
+            from hepi.tasks.rigid_pushing import ROD_RADIUS
+
+            tunnelled |= depth > ROD_RADIUS
+        if task.NAME == "rigid-insertion":
+            tunnelled |= self.crossed_the_plate()
+        return {"penetration": depth, "tunnelled": tunnelled.astype(float)}
+
+
 def run_task(task_id: str, episodes: int, num_envs: int, seed: int, progress: Progress) -> dict:
     task = hepi.make(task_id, num_envs=num_envs, seed=seed)
-    checks = cloth_checks if task_id == "cloth-hanging" else rope_checks
+    if task_id.startswith("rigid-"):
+        checks = RigidChecks(task)
+    else:
+        checks = cloth_checks if task_id == "cloth-hanging" else rope_checks
     rng = np.random.default_rng(seed)
     rounds = -(-episodes // num_envs)
     bar = progress.add_task(task_id, total=rounds * task.HORIZON)

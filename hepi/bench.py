@@ -17,7 +17,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "env": ("env_throughput.py", "rigid-task env frames/s against bare Batch.step"),
     "env-deformable": ("env_throughput_deformable.py", "deformable-task frames/s and memory per env"),
     "networks": ("networks.py", "policy forward/backward time and peak memory"),
-    "stability": ("physics_stability.py", "deformable physics under random full-magnitude actions"),
+    "stability": ("physics_stability.py", "every task's physics under random full-magnitude actions"),
     "scripted": ("scripted_rigid.py", "success of the scripted rigid controllers"),
     "shape-models": ("shape_models.py", "per-shape models against one all-shapes model"),
 }
