@@ -2,6 +2,8 @@
 eval-*.json as hepi eval writes): tables, figures and index; which evaluation each number comes
 from; refusals of empty and mixed inputs; the IQM and CI code against rliable and by hand."""
 
+import contextlib
+import io
 import json
 
 import numpy as np
@@ -158,8 +160,11 @@ def test_iqm_and_ci_by_hand():
 
 
 def test_iqm_and_ci_match_rliable():
-    rliable = pytest.importorskip("rliable.library")
-    metrics = pytest.importorskip("rliable.metrics")
+    # rliable imports absl, whose log handler keeps the stderr it sees and closes it when logging is
+    # reconfigured (Hydra does): let it see a stream of its own, not pytest's capture
+    with contextlib.redirect_stderr(io.StringIO()):
+        rliable = pytest.importorskip("rliable.library")
+        metrics = pytest.importorskip("rliable.metrics")
     scores = np.random.default_rng(3).normal(size=(10, 3)) * np.array([1.0, 2.0, 0.5])  # [runs, tasks]
     est, low, high = stratified_bootstrap_ci(scores, reps=20000)
     points, intervals = rliable.get_interval_estimates(
