@@ -127,7 +127,7 @@ class Trainer:
         self.opt_critic = torch.optim.Adam(self.critic.parameters(), lr=cfg["lr_critic"], **adam)
         self.generator = torch.Generator().manual_seed(cfg["seed"])
         self.iteration, self.frames, self.elapsed, self.wall = 0, 0, 0.0, 0.0
-        self._started: float | None = None  # time.perf_counter() when this invocation's train() began
+        self.invocation_wall = 0.0  # s of training + evaluation in this invocation (the max_minutes budget)
         self.best_success, self.best_return = -math.inf, -math.inf
         self._eval_task = None
         self.obs: Graph = self.task.reset()
@@ -307,8 +307,9 @@ class Trainer:
                 "length_scale": spec.length_scale}
 
     def train(self) -> dict[str, float]:
-        """Train until ``total_frames``, or until this call has run ``max_minutes`` of wall-clock
-        (a resumed run gets the whole budget again); returns the last scalars.
+        """Train until ``total_frames``, or until this call's iterations have run ``max_minutes`` of
+        wall-clock (training + evaluation; a resumed run gets the whole budget again); returns the
+        last scalars.
 
         A NaN loss stops the run (TrainingDiverged) and keeps the last good checkpoint; Ctrl-C
         writes the state after the last completed iteration to last.pt and re-raises.
@@ -321,7 +322,7 @@ class Trainer:
         logger = Logger(self.run_dir, tensorboard=self.cfg.get("tensorboard", True))
         logger.truncate(self.frames)  # a resumed run rewrites what followed its checkpoint
         self._snapshot = self.state_dict()
-        self._started = time.perf_counter()
+        self.invocation_wall = 0.0
         scalars: dict[str, float] = {}
         bar = _Progress(self.show_progress, self.cfg["total_frames"], self.frames)
         try:
@@ -357,12 +358,13 @@ class Trainer:
         score = (scalars["eval/success_rate"], scalars["eval/return_mean"])
         return score > (self.best_success, self.best_return)
 
-    def _finished(self) -> bool:
+    def _finished(self, running_s: float = 0.0) -> bool:
         """True once total_frames are done or the budget max_minutes (if set) is spent: the
-        wall-clock since this invocation's :meth:`train` began, not that of earlier invocations."""
+        wall-clock of this invocation's iterations (``invocation_wall``, plus ``running_s`` of the
+        one running), not that of earlier invocations. Each invocation trains one iteration at least."""
         budget = self.cfg.get("max_minutes")
-        running_s = 0.0 if self._started is None else time.perf_counter() - self._started
-        return self.frames >= self.cfg["total_frames"] or (bool(budget) and running_s / 60 >= budget)
+        out_of_time = bool(budget) and (self.invocation_wall + running_s) / 60 >= budget
+        return self.frames >= self.cfg["total_frames"] or out_of_time
 
     def _iteration(self) -> dict[str, float]:
         start = time.perf_counter()
@@ -376,10 +378,12 @@ class Trainer:
         scalars.update({"iteration": self.iteration, "time/train_s": self.elapsed,
                         "time/fps": batch.size / dt, "time/collect_fraction": t_collect / dt})
         every = self.cfg["eval"]["every"]
-        last = self._finished()
+        last = self._finished(time.perf_counter() - start)
         if last or (every and self.iteration % every == 0):  # every = 0: only at the end
             scalars.update({f"eval/{k}": v for k, v in self.evaluate().items()})
-        self.wall += time.perf_counter() - start
+        spent = time.perf_counter() - start
+        self.wall += spent
+        self.invocation_wall += spent
         scalars["time/wall_s"] = self.wall  # training + evaluation, summed over resumes
         return scalars
 
