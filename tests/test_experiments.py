@@ -32,11 +32,18 @@ CASES += [pytest.param("ablations", [f"ablation={a}"], s, id=f"ablations-{a}-{s}
 
 
 def _jobs(params: dict) -> list[list[str]]:
-    """The overrides of every job of a sweep (one seed: seeds do not change what composes)."""
-    params = {k: ("0" if k == "seed" else v) for k, v in params.items()}
+    """Overrides of the jobs that cover a sweep: every task x model (their presets differ), and each
+    value of every other swept key with the first of the rest (the first seed: seeds compose alike)."""
     overrides = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()])
-    (batch,) = BasicSweeper.split_arguments(overrides, None)
-    return batch
+    (batch,) = BasicSweeper.split_arguments(overrides, None)  # every job, as Hydra expands the sweep
+    keys = [o.split("=", 1)[0] for o in batch[0]]
+
+    def varies_only(job: list[str], allowed: set[str]) -> bool:
+        return all(o == f or k in allowed for k, o, f in zip(keys, job, batch[0], strict=True))
+
+    others = [k for k in keys if k not in ("task", "model", "seed")]
+    return [job for job in batch
+            if varies_only(job, {"task", "model"}) or any(varies_only(job, {k}) for k in others)]
 
 
 def _model_options(name: str) -> set[str]:
