@@ -254,7 +254,7 @@ class Trainer:
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue the run (see :mod:`hepi.rl.checkpoint`)."""
-        return copy.deepcopy({
+        state = copy.deepcopy({
             "config": self.cfg,
             "policy": self.policy.state_dict(),
             "critic": self.critic.state_dict(),
@@ -265,8 +265,9 @@ class Trainer:
                          "wall": self.wall, "best_return": self.best_return,
                          "best_success": self.best_success},
             "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state()},
-            "task": checkpoint.to_tensors(self.task.get_state()),
         })
+        state["task"] = checkpoint.to_tensors(self.task.get_state())  # get_state copies already
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore a :meth:`state_dict`, including the task's scenes at the iteration boundary."""

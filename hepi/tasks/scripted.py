@@ -28,12 +28,13 @@ def _yaw_vector(task, omega: np.ndarray) -> np.ndarray:
     """The second action vector [B, 3] whose yaw rule gives the yaw rate ``omega`` [B]."""
     from hepi.tasks.rigid_sliding import YAW_GAINS
 
+    rule = task.options["yaw_rule"]
     lever = task.lever()
-    r2 = (lever * lever).sum(-1, keepdims=True)
-    if task.options["yaw_rule"] == "along":  # (w / gain) r / |r|^2 . r = w / gain
-        return (omega / YAW_GAINS["along"])[:, None] * lever / r2
-    perp = np.stack([-lever[:, 1], lever[:, 0], np.zeros(len(lever))], axis=1)  # z x r
-    return (omega / YAW_GAINS[task.options["yaw_rule"]])[:, None] * perp  # r x (z x r) = |r|^2 z
+    if rule == "along":  # rate = gain v . r / |r|^2 with v = (w / gain) r
+        direction = lever
+    else:  # rate = gain (r x v)_z / |r|^2 with v = (w / gain) z x r: r x (z x r) = |r|^2 z
+        direction = np.stack([-lever[:, 1], lever[:, 0], np.zeros(len(lever))], axis=1)
+    return (omega / YAW_GAINS[rule])[:, None] * direction
 
 
 def sliding_policy(task) -> Callable[[Graph], torch.Tensor]:
