@@ -5,12 +5,13 @@ On fixed random sliding scenes (all ten shapes, ``features="paper"``), HEPi at t
 into w = gain sin(yaw error) - the part of the yaw command a policy must learn from the object
 nodes' d_target vectors. Two choices are crossed, each as a ratio in one run:
 
-* the length unit of edge offsets (``TaskSpec.length_scale``): 1 m or the rigid tasks' 0.1 m;
-* the yaw rule: "along" (target v2 = sin(err) * heading) or "heading" (v2 = sin(err) * z x heading).
+* the yaw rule: "along" (target v2 = sin(err) * heading) or "heading" (v2 = sin(err) * z x heading);
+* on sliding, the length unit of edge offsets (``TaskSpec.length_scale``): 1 m or the rigid tasks'
+  0.1 m; on insertion (``--task rigid-insertion``: 3D HEPi, hemisphere grid, eight shapes, 0.1 m),
+  the model's ``handed`` invariant (o x rel) . z off or on.
 
 Writes benchmarks/results/yaw_readout[-<task>].json: the mean squared error (relative to the
-target's variance) after each block of Adam steps, per configuration. ``--task rigid-insertion``
-runs the same probe on insertion (3D HEPi, hemisphere grid, eight shapes).
+target's variance) after each block of Adam steps, per configuration.
 
     python benchmarks/yaw_readout.py [--task rigid-sliding] [--steps 300] [--scenes 512]
 """
@@ -44,14 +45,15 @@ def targets(task, rule: str) -> torch.Tensor:
     return torch.tensor(err[:, None] * direction, dtype=torch.float32)
 
 
-def probe(task, obs, rule: str, length_scale: float, steps: int, every: int, seed: int = 0) -> list[float]:
+def probe(task, obs, rule: str, length_scale: float, handed: bool | None, steps: int, every: int,
+          seed: int = 0) -> list[float]:
     spec = dataclasses.replace(task.spec, length_scale=length_scale)
     norm = VecNormalizer({"obj": len(spec.obj_vec), "act": len(spec.act_vec), "critic": len(spec.critic_vec)})
     norm.update(obs)
     x, y = norm(obs), targets(task, rule)
     variance = float((y**2).sum(-1).mean())
     torch.manual_seed(seed)
-    policy = make_policy("hepi", spec, ori_dim=8, hidden=32)
+    policy = make_policy("hepi", spec, ori_dim=8, hidden=32, handed=handed)
     opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
     gen = torch.Generator().manual_seed(seed)
     curve = []
@@ -79,14 +81,15 @@ def main() -> None:
     task = hepi.make(args.task, args.scenes, seed=0, nthread=1)
     obs = task.reset()
     results = []
+    second = [(1.0, None), (0.1, None)] if task.spec.dim == 2 else [(0.1, False), (0.1, True)]
     for rule in ("along", "heading"):
-        for scale in (1.0, 0.1):
+        for scale, handed in second:
             start = time.perf_counter()
-            curve = probe(task, obs, rule, scale, args.steps, args.every)
-            results.append({"rule": rule, "length_scale": scale, "relative_mse": curve,
+            curve = probe(task, obs, rule, scale, handed, args.steps, args.every)
+            results.append({"rule": rule, "length_scale": scale, "handed": handed, "relative_mse": curve,
                             "seconds": time.perf_counter() - start})
-            print(f"rule {rule:8s} length_scale {scale:4.2f}: relative MSE every {args.every} steps "
-                  + " ".join(f"{v:.3f}" for v in curve), flush=True)
+            print(f"rule {rule:8s} length_scale {scale:4.2f} handed {handed!s:5s}: relative MSE every "
+                  f"{args.every} steps " + " ".join(f"{v:.3f}" for v in curve), flush=True)
     out = RESULTS / ("yaw_readout.json" if args.task == "rigid-sliding" else f"yaw_readout-{args.task}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     summary = {"task": args.task, "steps": args.steps, "every": args.every, "scenes": args.scenes,

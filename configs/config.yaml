@@ -1,6 +1,8 @@
-# hepi train: the base configuration. Pick groups with task=, model=, algo=, preset=; override
-# any key (e.g. seed=3 num_envs=256 algo.cov_bound=0.0025); sweep with -m seed=0,1,2.
+# hepi train: pick groups with task=, model=, algo=, preset=; override any key (e.g. seed=3
+# num_envs=256 algo.cov_bound=0.0025); sweep with -m seed=0,1,2. Every key, its type, default and
+# meaning: hepi/rl/config.py (the schema below; hepi train --help prints the composed values).
 defaults:
+  - hepi_schema           # hepi.rl.config.TrainConfig: types, defaults and bounds of every key
   - task: rigid-sliding
   - model: hepi
   - algo: trpl
@@ -13,43 +15,6 @@ defaults:
   # a paper experiment (configs/experiment/<name>.yaml: its sweep, with scale=smoke|cpu|paper);
   # run one with: hepi train -m experiment=main scale=cpu (docs/EXPERIMENTS.md)
   - experiment: null
-
-seed: 0
-device: cpu
-threads: null            # torch CPU threads (null: torch's default)
-shards: 1                # minibatch updates in this many shards on worker threads (CPU; 2 on 2 cores)
-keep_freed_memory: true  # glibc keeps freed memory for reuse: no page faults on large tensors
-num_envs: 1000
-rollout_steps: 100       # env steps per iteration and env (a multiple of the horizon)
-total_frames: 20000000
-max_minutes: null        # wall-clock budget of this invocation (a resume gets it afresh); null: none
-epochs: 5
-minibatch_size: 1000
-lr_actor: 3.0e-4
-lr_critic: 3.0e-4
-adam_eps: 1.0e-5
-critic_coef: 0.5
-value_clip: 0.2          # null: no value clipping
-max_grad_norm: null      # null: no gradient clipping
-gamma: 0.99
-lam: 0.95
-trust_region:            # TRPL's per-task projection settings (read by algo=trpl)
-  mean_bound: 0.05
-  cov_bound: 0.001
-  coef: 4.0
-critic:
-  hidden: 64
-normalizer:
-  floor: 0.1             # lower bound of the running RMS of each vector feature
-  noise_std: 0.0         # Gaussian noise on normalized inputs in training
-eval:
-  every: 10              # iterations between evaluations (0: only at the end)
-  num_envs: 1000
-  seed: 1000003
-checkpoint_every: 1
-tensorboard: true
-runs_root: runs
-resume: null             # a run directory to continue
 
 hydra:
   run:

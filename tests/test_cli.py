@@ -127,8 +127,7 @@ def test_resume_gets_a_fresh_budget_of_max_minutes(trained, tmp_path, capsys):
 def test_resume_rejects_a_bad_max_minutes_in_one_line(trained, tmp_path, capsys):
     run_dir = shutil.copytree(trained, tmp_path / "run")
     assert train_cli.main([f"resume={run_dir}", "total_frames=1000", "max_minutes=-1"]) == 2
-    assert capsys.readouterr().err == ("hepi train: max_minutes must be a positive number of minutes "
-                                       "(or null: no budget); got -1\n")
+    assert capsys.readouterr().err == "hepi train: max_minutes must be > 0 (or null); got -1.0\n"
 
 
 def _corrupt(path: Path, how: str) -> None:

@@ -121,10 +121,11 @@ def test_2d_rotation_by_grid_steps_is_exact(name, task, steps):
 
 
 @pytest.mark.parametrize("name", EQUIVARIANT)
-@pytest.mark.parametrize("task", TASKS_3D)
-def test_3d_rotating_inputs_and_grid_together_is_exact(name, task):
-    spec, policy, graph = _setup(name, task)
-    R = _rot_3d(torch.Generator().manual_seed(3))
+@pytest.mark.parametrize(("task", "handed"), [(t, None) for t in TASKS_3D] + [("rigid-insertion", False)])
+def test_3d_rotating_inputs_and_grid_together_is_exact(name, task, handed):
+    """Any rotation for the sphere and for unhanded models; about z for the handed hemisphere models."""
+    spec, policy, graph = _setup(name, task, handed=handed)
+    R = _rot_3d(torch.Generator().manual_seed(3)) if spec.grid == "sphere" or handed is False else _rot_z(2.3)
     t = torch.tensor([0.5, 1.0, -2.0], dtype=torch.float64)
     m0, s0 = policy.mean_std(graph)
     policy.grid.copy_(policy.grid @ R.T)
@@ -186,3 +187,21 @@ def test_bfloat16_precision_stays_close_to_float32_and_approximately_equivariant
     R = _rot_z(2 * math.pi * 3 / 8).float()
     m_rot, _ = policy16.mean_std(_transform(graph, R, torch.tensor([0.4, -0.2, 0.0])))
     assert ((m_rot - _rotate_action(m16, R)).norm() / m16.norm()).item() < 3e-2
+
+
+@pytest.mark.parametrize("name", ("hepi", "empn"))
+def test_only_the_handed_hemisphere_models_tell_a_scene_from_its_mirror_image(name):
+    """A mirror in a vertical plane, applied to inputs and grid: exact for (rel . o, |rel_perp|, o . o'),
+    which carry no handedness; the handed invariant (o x rel) . z changes sign and the action with it."""
+    M = torch.diag(torch.tensor([-1.0, 1.0, 1.0], dtype=torch.float64))
+    t = torch.tensor([0.2, -0.4, 0.1], dtype=torch.float64)
+    gaps = {}
+    for handed in (False, True):
+        _, policy, graph = _setup(name, "rigid-insertion", handed=handed)
+        with torch.no_grad():
+            m0, _ = policy.mean_std(graph)
+            policy.grid.copy_(policy.grid @ M.T)
+            m1, _ = policy.mean_std(_transform(graph, M, t))
+        gaps[handed] = float((m1 - _rotate_action(m0, M)).abs().max() / m0.abs().max())
+    assert gaps[False] < 1e-9, gaps
+    assert gaps[True] > 1e-3, gaps

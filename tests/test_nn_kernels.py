@@ -1,6 +1,7 @@
 """The memory-lean autograd functions equal the plain compositions, in values and gradients."""
 
 import copy
+import math
 
 import pytest
 import torch
@@ -227,3 +228,27 @@ def test_spatial_conv_with_reverse_pairs_matches_plain_autograd(block_rows, per_
     grad = torch.randn(out.shape, generator=g, dtype=D64)
     for a, b in zip(_grads(out, params, grad), _grads(ref, params, grad), strict=True):
         torch.testing.assert_close(a, b)
+
+
+def test_the_handed_invariant_is_kept_by_rotations_about_z_and_flips_under_a_mirror():
+    """pair_invariants(handed=True) against a second formula: a3 = det[o, rel, z]."""
+    from hepi.nn.geometry import orientation_grid, pair_invariants, resolve_handed
+
+    g = torch.Generator().manual_seed(1)
+    rel = torch.randn(6, 3, generator=g, dtype=D64)
+    grid = orientation_grid("hemisphere", 8).double()
+    a = pair_invariants(rel, grid, 3, handed=True)  # [6, O, 3]
+    z = torch.tensor([0.0, 0.0, 1.0], dtype=D64).expand(6, 8, 3)
+    det = torch.linalg.det(torch.stack([grid.expand(6, 8, 3), rel[:, None].expand(6, 8, 3), z], -1))
+    torch.testing.assert_close(a[..., 2], det, rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(a[..., :2], pair_invariants(rel, grid, 3), rtol=0, atol=0)
+    c, s = math.cos(0.7), math.sin(0.7)
+    Rz = torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=D64)
+    torch.testing.assert_close(pair_invariants(rel @ Rz.T, grid @ Rz.T, 3, True), a, rtol=1e-12, atol=1e-12)
+    M = torch.diag(torch.tensor([1.0, -1.0, 1.0], dtype=D64))
+    mirrored = pair_invariants(rel @ M.T, grid @ M.T, 3, True)
+    flipped = a * torch.tensor([1.0, 1.0, -1.0], dtype=D64)
+    torch.testing.assert_close(mirrored, flipped, rtol=1e-12, atol=1e-12)
+    assert resolve_handed("hemisphere", None) and not resolve_handed("sphere", None)
+    with pytest.raises(ValueError, match="handed"):
+        resolve_handed("sphere", True)

@@ -100,3 +100,14 @@ def test_cpu_preset_trains_on_the_full_shape_set(task_id):
     options = cls.resolve_options(**(cfg.task.get("options") or {}))
     assert options["features"] == "paper" and options["shapes"] == cls.SHAPE_SET
     assert np.isclose(cls.make_spec(**options).length_scale, 0.1)
+
+
+CPU_BUDGETS = {"rigid-sliding": 60, "rigid-pushing": 90, "rigid-insertion": 90, "rigid-insertion-two-agents": 90,
+               "rope-closing": 90, "rope-shaping": 90, "cloth-hanging": 120}  # minutes, the learning table's
+
+
+@pytest.mark.parametrize("task_id", sorted(CPU_BUDGETS))
+def test_every_cpu_preset_has_its_wall_clock_budget(task_id):
+    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=["preset=cpu", f"task={task_id}"])
+    assert cfg.max_minutes == CPU_BUDGETS[task_id]

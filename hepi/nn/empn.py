@@ -13,7 +13,7 @@ import torch
 from torch import Tensor, nn
 
 from hepi.graph import Graph
-from hepi.nn.geometry import orientation_grid
+from hepi.nn.geometry import orientation_grid, resolve_handed
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, obj_edges
 from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, readout
@@ -30,12 +30,13 @@ def _pad_last(x: Tensor, size: int, dim: int = -1) -> Tensor:
 class EMPN(GaussianPolicy):
     """Homogeneous equivariant message passing (num_layers steps); ``heads`` > 0: attention.
 
-    precision: "float32" or "bfloat16" (mixed precision convolutions and MLPs, as in HEPi).
+    precision: "float32" or "bfloat16" (mixed precision convolutions and MLPs, as in HEPi); handed:
+    the signed invariant about z, as in HEPi.
     """
 
     def __init__(self, spec: TaskSpec, ori_dim: int = 16, hidden: int = 64, k: int | None = None,
                  num_layers: int = 2, widening: int = 4, degree: int = 2, heads: int = 0,
-                 init_std: float = INIT_STD, precision: str = "float32"):
+                 init_std: float = INIT_STD, precision: str = "float32", handed: bool | None = None):
         super().__init__(spec)
         if num_layers < 1:
             raise ValueError(f"num_layers: must be >= 1, got {num_layers}")
@@ -45,7 +46,7 @@ class EMPN(GaussianPolicy):
         self.num_scalar = max(len(spec.obj_scalar), len(spec.act_scalar))
         self.num_vec = max(len(spec.obj_vec), len(spec.act_vec))
         self.embed = nn.Linear(self.num_scalar + self.num_vec, hidden, bias=False)
-        self.kernel = Kernel(spec.dim, degree, hidden, hidden)
+        self.kernel = Kernel(spec.dim, degree, hidden, hidden, resolve_handed(spec.grid, handed))
         self.layers = nn.ModuleList(ConvNeXtBlock(hidden, hidden, widening, heads, precision)
                                     for _ in range(num_layers))
         self.readout = nn.Linear(hidden, 2 * n_vec)

@@ -44,7 +44,8 @@ def make_policy(name: str, task, **options) -> nn.Module:
     """Build the policy ``name`` for ``task`` (a task object or its TaskSpec).
 
     Names: see POLICIES. Options (where the model has them): ori_dim, hidden, k, num_layers,
-    widening, degree, heads, vn_k, init_std, precision ("float32" or "bfloat16"). Returns a module:
+    widening, degree, heads, vn_k, init_std, precision ("float32" or "bfloat16"), handed (3D).
+    Returns a module:
     policy(graph) -> Distribution over [B, *spec.action_shape]; policy.mean_std(graph) -> (mean, std).
     """
     if name not in POLICIES:

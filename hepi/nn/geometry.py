@@ -16,6 +16,7 @@ import torch
 from torch import Tensor
 
 GRIDS = ("circle", "sphere", "hemisphere")
+VERTICAL_GRIDS = ("hemisphere",)  # grids of the rotations about z only: a handed invariant is allowed
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
 
@@ -43,18 +44,32 @@ def orientation_grid(kind: str, n: int) -> Tensor:
     return grid.float()
 
 
-def pair_invariants(rel: Tensor, grid: Tensor, dim: int) -> Tensor:
+def resolve_handed(grid: str, handed: bool | None) -> bool:
+    """A model's ``handed`` option (3D): None = on for the grids of rotations about z only."""
+    if handed is None:
+        return grid in VERTICAL_GRIDS
+    if handed and grid not in VERTICAL_GRIDS + ("circle",):
+        raise ValueError(f"handed: a handed invariant breaks the rotations of the {grid!r} grid; "
+                         f"allowed on {', '.join(VERTICAL_GRIDS)} (or leave it None)")
+    return handed
+
+
+def pair_invariants(rel: Tensor, grid: Tensor, dim: int, handed: bool = False) -> Tensor:
     """Invariants of a relative position and each grid orientation.
 
     rel: [..., 3] (p_sender - p_receiver), grid: [O, 3] -> [..., O, 2] holding
     (a1, a2) = (rel . o, |rel - a1 o|) in 3D, or (rel . o, o x rel) (signed, z part) in 2D.
+    ``handed`` (3D): a third invariant a3 = (o x rel) . z -> [..., O, 3]. It is invariant to the
+    rotations about z only (the group of a hemisphere grid) and changes sign under a mirror image,
+    which a1 and a2 do not tell apart: without it a policy cannot turn one way for a shape and the
+    other way for its mirror image (a yaw rate about z is a pseudoscalar).
     """
     a1 = rel @ grid.T  # [..., O]
+    signed = rel[..., None, 1] * grid[:, 0] - rel[..., None, 0] * grid[:, 1]  # (o x rel) . z
     if dim == 2:
-        a2 = rel[..., None, 1] * grid[:, 0] - rel[..., None, 0] * grid[:, 1]
-    else:
-        a2 = (rel[..., None, :] - a1[..., None] * grid).norm(dim=-1)
-    return torch.stack([a1, a2], dim=-1)
+        return torch.stack([a1, signed], dim=-1)
+    a2 = (rel[..., None, :] - a1[..., None] * grid).norm(dim=-1)
+    return torch.stack([a1, a2, signed] if handed else [a1, a2], dim=-1)
 
 
 def planar_frames(grid: Tensor, degree: int) -> Tensor:

@@ -15,7 +15,7 @@ from __future__ import annotations
 from torch import Tensor, nn
 
 from hepi.graph import Graph
-from hepi.nn.geometry import orientation_grid
+from hepi.nn.geometry import orientation_grid, resolve_handed
 from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
 from hepi.nn.inputs import check_graph, masked, nearest_obj, obj_edges
 from hepi.nn.ponita import ConvNeXtBlock, Kernel, lift, make_neighbours, readout
@@ -28,12 +28,15 @@ class HEPi(GaussianPolicy):
     ori_dim: orientations in the grid; hidden: channels; k: kNN override (None = graph edges);
     num_layers: message-passing steps (num_layers - 1 object-object layers, then the actuator
     layer); widening: ConvNeXt factor; degree: polynomial basis degree; precision: "float32" or
-    "bfloat16" (mixed precision convolutions and MLPs, see ponita.compute_dtype).
+    "bfloat16" (mixed precision convolutions and MLPs, see ponita.compute_dtype); handed (3D):
+    the signed invariant (o x rel) . z in every kernel (geometry.pair_invariants; None = on for the
+    hemisphere grid, whose rotations are about z only).
     """
 
     def __init__(self, spec: TaskSpec, ori_dim: int = 16, hidden: int = 64, k: int | None = None,
                  num_layers: int = 2, widening: int = 4, degree: int = 2, heads: int = 0,
-                 vn_k: int | None = None, init_std: float = INIT_STD, precision: str = "float32"):
+                 vn_k: int | None = None, init_std: float = INIT_STD, precision: str = "float32",
+                 handed: bool | None = None):
         super().__init__(spec)
         if num_layers < 1:
             raise ValueError(f"num_layers: must be >= 1, got {num_layers}")
@@ -41,10 +44,11 @@ class HEPi(GaussianPolicy):
             raise ValueError(f"vn_k: must be a positive int, got {vn_k}")
         self.k, self.vn_k = k, vn_k
         _, n_vec, dim = spec.action_shape
+        handed = resolve_handed(spec.grid, handed)
         self.register_buffer("grid", orientation_grid(spec.grid, ori_dim))
 
         def kernel() -> Kernel:
-            return Kernel(spec.dim, degree, hidden, hidden)
+            return Kernel(spec.dim, degree, hidden, hidden, handed)
 
         def block(attention: bool = True) -> ConvNeXtBlock:
             return ConvNeXtBlock(hidden, hidden, widening, heads if attention else 0, precision)

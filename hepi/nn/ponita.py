@@ -137,10 +137,10 @@ def make_neighbours(pos_src: Tensor, mask_src: Tensor, pos_dst: Tensor, mask_dst
 class Kernel(nn.Module):
     """Spatial and fibre basis of one edge type; its MLP weights are shared by all layers using it."""
 
-    def __init__(self, dim: int, degree: int, hidden: int, basis_dim: int):
+    def __init__(self, dim: int, degree: int, hidden: int, basis_dim: int, handed: bool = False):
         super().__init__()
-        self.dim = dim
-        self.spatial = BasisEmbedding(2, degree, hidden, basis_dim)
+        self.dim, self.handed = dim, handed and dim == 3  # handed: see geometry.pair_invariants
+        self.spatial = BasisEmbedding(3 if self.handed else 2, degree, hidden, basis_dim)
         self.fibre = BasisEmbedding(1, degree, hidden, basis_dim)
 
     def forward(self, nbr: Neighbours, grid: Tensor) -> tuple[EdgeBasis, Tensor]:
@@ -150,7 +150,8 @@ class Kernel(nn.Module):
             frame = planar_frames(grid, degree)
             poly = polynomial_features(nbr.rel[..., :2], degree)[..., None, :]
         else:
-            frame, poly = None, polynomial_features(pair_invariants(nbr.rel, grid, self.dim), degree)
+            invariants = pair_invariants(nbr.rel, grid, self.dim, self.handed)
+            frame, poly = None, polynomial_features(invariants, degree)
         fibre = self.fibre(polynomial_features(fibre_invariants(grid), degree))
         share = nbr.same_nodes and nbr.idx is not None and antipodal(grid)
         pairs = reverse_pairs(nbr.idx, nbr.valid, grid.shape[0]) if share else None

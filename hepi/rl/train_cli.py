@@ -34,6 +34,8 @@ from typing import TYPE_CHECKING, Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from hepi.rl import config
+
 if TYPE_CHECKING:
     from hepi.rl.trainer import Trainer
 
@@ -45,6 +47,7 @@ def _config_dir() -> Path:
 
 
 CONFIG_DIR = _config_dir()
+config.register()  # the schema configs/config.yaml starts from
 GROUPS = ("task", "model", "algo", "preset")  # the config groups a user picks; the others are internal
 HYDRA_FILES = {".hydra", "train_cli.log"}  # what Hydra writes into a run directory before the run starts
 # keys a resumed sweep job may take from the sweep's config rather than its saved one (how, not what)

@@ -2,10 +2,11 @@
 PPO or TRPL policy objective and a clipped value loss, periodic evaluation on fixed scenes,
 checkpoints that resume exactly, JSONL + TensorBoard logs and a progress bar.
 
-The configuration is a plain dict (from Hydra, see ``configs/``) with the keys of
-``configs/config.yaml``. A run lives in one directory: ``config.yaml``, ``task.json`` (the task's
-resolved options - features, shapes, yaw rule, ... with the code's defaults filled in - and its
-feature names: what the benchmark was), ``last.pt`` (resumable), ``best.pt`` (best evaluation
+The configuration is a dict (from Hydra, see ``configs/``, or partial from Python) with the keys
+of :class:`hepi.rl.config.TrainConfig`, which fills in and checks the rest. A run lives in one
+directory: ``config.yaml``, ``task.json`` (the task's resolved options - features, shapes, yaw
+rule, ... with the code's defaults filled in - and its feature names: what the benchmark was),
+``last.pt`` (resumable), ``best.pt`` (best evaluation
 success rate, ties broken by return), ``log.jsonl``, ``tb/``.
 
 Each iteration collects ``rollout_steps`` (a multiple of the horizon) steps of ``num_envs`` envs,
@@ -34,6 +35,7 @@ from hepi.graph import Graph
 from hepi.nn import make_critic, make_policy
 from hepi.nn.parallel import ShardedBackward
 from hepi.rl import checkpoint
+from hepi.rl.config import validated
 from hepi.rl.episodes import run_episodes
 from hepi.rl.gaussian import flat, log_prob
 from hepi.rl.logger import Logger
@@ -80,15 +82,8 @@ def make_objective(algo: dict[str, Any]):
     return cls(**options)
 
 
-def _check_config(cfg: dict[str, Any], horizon: int) -> None:
-    positive = ("num_envs", "rollout_steps", "epochs", "minibatch_size", "total_frames")
-    for key in positive:
-        if not isinstance(cfg[key], int) or cfg[key] < 1:
-            raise ValueError(f"{key} must be a positive integer; got {cfg[key]!r}")
-    budget = cfg.get("max_minutes")
-    if budget is not None and (type(budget) not in (int, float) or budget <= 0):
-        raise ValueError(f"max_minutes must be a positive number of minutes (or null: no budget); "
-                         f"got {budget!r}")
+def _check_sizes(cfg: dict[str, Any], horizon: int) -> None:
+    """The bounds between keys and the task (each key's own: hepi.rl.config)."""
     if cfg["rollout_steps"] % horizon:
         raise ValueError(f"rollout_steps must be a multiple of the task's horizon {horizon}; "
                          f"got {cfg['rollout_steps']}")
@@ -102,22 +97,22 @@ class Trainer:
     """Train ``cfg["model"]`` with ``cfg["algo"]`` on ``cfg["task"]``; see the module docstring."""
 
     def __init__(self, cfg: dict[str, Any], run_dir: str | Path | None = None, progress: bool = True):
-        self.cfg = copy.deepcopy(cfg)
+        self.cfg = cfg = validated(cfg)  # a copy, every key present (hepi.rl.config)
         self.run_dir = Path(run_dir) if run_dir is not None else None
         self.show_progress = progress
-        if cfg.get("threads"):
+        if cfg["threads"]:
             torch.set_num_threads(int(cfg["threads"]))
-        if cfg.get("keep_freed_memory"):
+        if cfg["keep_freed_memory"]:
             keep_freed_memory()
-        self.shards = ShardedBackward(int(cfg.get("shards") or 1))
+        self.shards = ShardedBackward(cfg["shards"])
         torch.manual_seed(cfg["seed"])
         self.device = torch.device(cfg["device"])
-        task_opts = dict(cfg["task"].get("options") or {})
+        task_opts = cfg["task"]["options"]
         self.task = hepi.make(cfg["task"]["id"], cfg["num_envs"], seed=cfg["seed"], **task_opts)
         self.spec = self.task.spec
-        _check_config(cfg, self.spec.horizon)
-        self.policy = make_policy(cfg["model"]["name"], self.spec, **(cfg["model"].get("options") or {}))
-        self.critic = make_critic(self.spec, **(cfg.get("critic") or {}))
+        _check_sizes(cfg, self.spec.horizon)
+        self.policy = make_policy(cfg["model"]["name"], self.spec, **cfg["model"]["options"])
+        self.critic = make_critic(self.spec, **cfg["critic"])
         self.policy.to(self.device)
         self.critic.to(self.device)
         self.normalizer = VecNormalizer.for_spec(self.spec, floor=cfg["normalizer"]["floor"])
@@ -247,7 +242,7 @@ class Trainer:
         seed = ev["seed"] if seed is None else seed
         key = (num_envs, seed)
         if self._eval_task is None or self._eval_task[0] != key:
-            opts = dict(self.cfg["task"].get("options") or {})
+            opts = self.cfg["task"]["options"]
             self._eval_task = (key, hepi.make(self.cfg["task"]["id"], num_envs, seed=seed, **opts))
         return run_episodes(self._eval_task[1], self.policy, self.normalizer, str(self.device))
 
@@ -320,7 +315,7 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         _write(self.run_dir / "config.yaml", OmegaConf.to_yaml(self.cfg))
         _write(self.run_dir / "task.json", json.dumps(self.task_record(), indent=2) + "\n")
-        logger = Logger(self.run_dir, tensorboard=self.cfg.get("tensorboard", True))
+        logger = Logger(self.run_dir, tensorboard=self.cfg["tensorboard"])
         logger.truncate(self.frames)  # a resumed run rewrites what followed its checkpoint
         self._snapshot = self.state_dict()
         self.invocation_wall = 0.0
@@ -363,7 +358,7 @@ class Trainer:
         """True once total_frames are done or the budget max_minutes (if set) is spent: the
         wall-clock of this invocation's iterations (``invocation_wall``, plus ``running_s`` of the
         one running), not that of earlier invocations. Each invocation trains one iteration at least."""
-        budget = self.cfg.get("max_minutes")
+        budget = self.cfg["max_minutes"]
         out_of_time = bool(budget) and (self.invocation_wall + running_s) / 60 >= budget
         return self.frames >= self.cfg["total_frames"] or out_of_time
 

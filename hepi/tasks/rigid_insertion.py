@@ -9,14 +9,15 @@ Gravity is off (the gripper carries the object). Start: x, y uniform in [-1, 1],
 and the object's bottom SAMPLE_Z above the plate's top.
 
 Action [B, 1, 2, 3]: the linear velocity (m/s) and the vector v giving the yaw rate by the
-rule of :mod:`hepi.tasks.rigid_sliding` (``yaw_rule`` "heading" default here, "along" or "target").
-Why "heading" in 3D: the 3D networks' invariants (rel . o, |rel - (rel . o) o|, o . o') carry no
-handedness, so on a grid symmetric about z the policy is also equivariant to mirror images in
-vertical planes. A mirror image turns the other way, so the yaw rate must flip sign: it does for the
-component of v across the heading (a pseudovector, z x heading), not for the one along it, which
-such a policy cannot express. (In 2D the signed invariant o x rel carries the handedness.)
+rule of :mod:`hepi.tasks.rigid_sliding` (``yaw_rule``, "along" default as there; only w_z used).
+A yaw rate about z is a pseudoscalar: a policy must turn one way for a scene and the other way for
+its mirror image. The 3D invariants (rel . o, |rel - (rel . o) o|, o . o') carry no handedness, so
+on this grid (the upper hemisphere: rotations about z) the 3D models add the signed invariant
+(o x rel) . z (``handed``, :func:`hepi.nn.geometry.pair_invariants`), as the 2D models' signed
+o x rel does in the plane. Without it, HEPi cannot regress the "along" yaw command at all
+(benchmarks/yaw_readout.py --task rigid-insertion).
 Actuator vector features: pos (relative to the target), vel, ang_vel and lever (the paper's
-position / velocity / angular velocity, plus the heading rule's reference vector); with
+position / velocity / angular velocity, plus the yaw rule's reference vector); with
 ``features="assisted"`` also goal_heading (the target's body x axis), as in Rigid-Sliding.
 Success: horizontal error < 0.05 m, |z| < SUCCESS_DEPTH (at least half the thickness inside)
 and angle < 0.2 rad.
@@ -55,7 +56,6 @@ class RigidInsertion(RigidSliding):
     ACT_VEC = ("pos", "vel", "ang_vel", "lever")
     ACT_SCALAR = ()
     REWARD_WEIGHTS = {"goal": (-0.8, -4.0), "rot": (-2.0, -4.0), "z": (-0.4, -0.4)}
-    OPTIONS = {**RigidSliding.OPTIONS, "yaw_rule": "heading"}  # see the module docstring
 
     def hole_pieces(self, shape):
         return shape.hole_pieces(HOLE_CLEARANCE, HOLE_HALF_SIZE)

@@ -2,6 +2,7 @@
 num_envs: 8
 rollout_steps: 100
 total_frames: 200000
+max_minutes: 120
 minibatch_size: 200
 epochs: 5
 eval:

@@ -2,6 +2,7 @@
 num_envs: 16
 rollout_steps: 200
 total_frames: 400000
+max_minutes: 90
 minibatch_size: 200
 epochs: 5
 max_grad_norm: 1.0

@@ -1,0 +1,60 @@
+"""The training schema (hepi.rl.config): every key typed, defaulted and bounded in one place."""
+
+import ast
+import dataclasses
+import inspect
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from hepi.rl import config, train_cli
+from hepi.rl.config import TrainConfig, validated
+
+
+def _compose(*overrides):
+    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+def test_every_key_has_a_docstring_and_the_composed_config_has_exactly_the_schemas_keys():
+    """Each field of the schema's classes is followed by its docstring (or has a class of its own)."""
+    tree = ast.parse(inspect.getsource(config))
+    classes = {c.name for c in tree.body if isinstance(c, ast.ClassDef)}
+    for cls in (n for n in tree.body if isinstance(n, ast.ClassDef)):
+        body = cls.body
+        for i, node in enumerate(body):
+            if isinstance(node, ast.AnnAssign):
+                nxt = body[i + 1] if i + 1 < len(body) else None
+                own_class = ast.unparse(node.annotation) in classes
+                documented = isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
+                assert documented or own_class, f"{cls.name}.{node.target.id} has no docstring"
+    cfg = _compose("preset=cpu")
+    assert set(cfg) == {f.name for f in dataclasses.fields(TrainConfig)}
+
+
+def test_a_partial_dict_gets_the_defaults_and_the_paper_presets_values_come_from_yaml():
+    cfg = validated({"task": {"id": "rope-closing"}, "num_envs": 16})
+    assert cfg["task"] == {"id": "rope-closing", "options": {}} and cfg["num_envs"] == 16
+    assert cfg["gamma"] == TrainConfig.gamma and cfg["trust_region"]["coef"] == 4.0
+    assert validated(_compose("preset=cpu", "task=rigid-pushing"))["max_minutes"] == 90
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("num_envs=many", "num_envs"),
+    ("+num_env=4", "num_env"),
+    ("gamma=1.5", "gamma must be > 0 and <= 1; got 1.5"),
+    ("epochs=0", "epochs must be >= 1; got 0"),
+    ("eval.num_envs=0", "eval.num_envs must be >= 1; got 0"),
+    ("value_clip=-0.1", "value_clip must be > 0 (or null); got -0.1"),
+])
+def test_a_bad_key_or_value_is_refused_in_one_line_naming_it(override, message):
+    with pytest.raises(Exception) as err:
+        validated(_compose(override))
+    text = str(err.value)
+    assert message in text and "\n" not in text, text
+
+
+def test_validated_names_an_unknown_key_of_a_python_dict():
+    with pytest.raises(ValueError, match="lr_actr") as err:
+        validated({"lr_actr": 1e-3})
+    assert "\n" not in str(err.value)
