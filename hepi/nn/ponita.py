@@ -253,10 +253,14 @@ def lift(scalar: Tensor, vec: Tensor, grid: Tensor) -> Tensor:
 def readout(features: Tensor, grid: Tensor) -> tuple[Tensor, Tensor]:
     """Invariant scalars and equivariant vectors from per-orientation outputs.
 
-    features [B, N, O, 2 n] -> scalars c = mean_o f[:n] [B, N, n], vectors v = mean_o f[n:](o) o
-    [B, N, n, 3].
+    features [B, N, O, 2 n] -> scalars c = mean_o f[:n] [B, N, n], vectors
+    v = mean_o (f[n:](o) - mean_o' f[n:](o')) o [B, N, n, 3].
+    The vector part is centred over the grid: on grids whose orientations average to zero (circle,
+    sphere) that changes nothing, while on the upper hemisphere (mean o = (0, 0, 1/2)) it keeps any
+    constant part of f, which carries no direction, from becoming a vertical output.
     """
     n = features.shape[-1] // 2
     scalars = features[..., :n].mean(dim=2)
-    vectors = torch.einsum("bnok,od->bnkd", features[..., n:], grid) / grid.shape[0]
+    centred = features[..., n:] - features[..., n:].mean(dim=2, keepdim=True)
+    vectors = torch.einsum("bnok,od->bnkd", centred, grid) / grid.shape[0]
     return scalars, vectors
