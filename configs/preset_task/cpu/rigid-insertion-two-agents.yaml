@@ -13,5 +13,4 @@ eval:
   every: 5
   num_envs: 50
 trust_region:
-  coef: 1.0
   cov_bound: 0.005
