@@ -1,8 +1,6 @@
 """The training schema (hepi.rl.config): every key typed, defaulted and bounded in one place."""
 
-import ast
 import dataclasses
-import inspect
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -17,19 +15,19 @@ def _compose(*overrides):
 
 
 def test_every_key_has_a_docstring_and_the_composed_config_has_exactly_the_schemas_keys():
-    """Each field of the schema's classes is followed by its docstring (or has a class of its own)."""
-    tree = ast.parse(inspect.getsource(config))
-    classes = {c.name for c in tree.body if isinstance(c, ast.ClassDef)}
-    for cls in (n for n in tree.body if isinstance(n, ast.ClassDef)):
-        body = cls.body
-        for i, node in enumerate(body):
-            if isinstance(node, ast.AnnAssign):
-                nxt = body[i + 1] if i + 1 < len(body) else None
-                own_class = ast.unparse(node.annotation) in classes
-                documented = isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
-                assert documented or own_class, f"{cls.name}.{node.target.id} has no docstring"
+    """Each leaf of the schema is followed by its docstring; --help lists them."""
+    nested = ("task", "model", "trust_region", "normalizer", "eval")  # the schema's own classes
+
+    def leaves(node, prefix=""):
+        for key, value in node.items():
+            yield from leaves(value, f"{key}.") if key in nested and not prefix else [prefix + key]
+
     cfg = _compose("preset=cpu")
     assert set(cfg) == {f.name for f in dataclasses.fields(TrainConfig)}
+    documented = config.key_docs()
+    assert set(leaves(validated(cfg))) == set(documented)
+    assert all(len(doc) > 10 for doc in documented.values())
+    assert "eval.every" in config.help_text() and "Iterations between evaluations" in config.help_text()
 
 
 def test_a_partial_dict_gets_the_defaults_and_the_paper_presets_values_come_from_yaml():

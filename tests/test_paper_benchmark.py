@@ -102,8 +102,8 @@ def test_cpu_preset_trains_on_the_full_shape_set(task_id):
     assert np.isclose(cls.make_spec(**options).length_scale, 0.1)
 
 
-CPU_BUDGETS = {"rigid-sliding": 60, "rigid-pushing": 90, "rigid-insertion": 90, "rigid-insertion-two-agents": 90,
-               "rope-closing": 90, "rope-shaping": 90, "cloth-hanging": 120}  # minutes, the learning table's
+CPU_BUDGETS = {"rigid-sliding": 60, "rigid-pushing": 90, "rigid-insertion": 90,  # minutes
+               "rigid-insertion-two-agents": 90, "rope-closing": 90, "rope-shaping": 90, "cloth-hanging": 120}
 
 
 @pytest.mark.parametrize("task_id", sorted(CPU_BUDGETS))

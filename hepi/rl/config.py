@@ -14,7 +14,10 @@ and objective check them against their own signatures (one line naming the allow
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import inspect
+import textwrap
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -152,7 +155,7 @@ def _check_bounds(node: Any, cls: type, prefix: str = "") -> None:
             want = " and ".join(s for s in (
                 f">= {low}" if low is not None else "", f"> {above}" if above is not None else "",
                 f"<= {high}" if high is not None else "") if s)
-            none = " (or null)" if "Optional" in str(f.type) else ""
+            none = " (or null)" if "None" in str(f.type) else ""
             raise ValueError(f"{name} must be {want}{none}; got {value!r}")
 
 
@@ -171,6 +174,32 @@ def validated(cfg: Any) -> dict[str, Any]:
     out = OmegaConf.to_container(merged, resolve=True)
     _check_bounds(out, TrainConfig)
     return out
+
+
+def key_docs() -> dict[str, str]:
+    """Every key's docstring, by dotted name ("eval.every": "Iterations between ..."), in order."""
+    tree = ast.parse(inspect.getsource(inspect.getmodule(TrainConfig)))
+    classes = {c.name: c for c in tree.body if isinstance(c, ast.ClassDef)}
+
+    def walk(cls: ast.ClassDef, prefix: str):
+        for node, nxt in zip(cls.body, [*cls.body[1:], None], strict=True):
+            if not isinstance(node, ast.AnnAssign):
+                continue
+            name, kind = prefix + node.target.id, ast.unparse(node.annotation)
+            if kind in classes:
+                yield from walk(classes[kind], name + ".")
+            elif isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+                yield name, " ".join(nxt.value.value.split())
+
+    return dict(walk(classes["TrainConfig"], ""))
+
+
+def help_text(width: int = 100) -> str:
+    """The keys and what they mean, for ``hepi train --help``."""
+    docs = key_docs()
+    pad = max(map(len, docs)) + 2
+    return "\n".join(textwrap.fill(doc, width, initial_indent=f"  {key:<{pad}}",
+                                   subsequent_indent=" " * (pad + 2)) for key, doc in docs.items())
 
 
 def register() -> None:

@@ -102,6 +102,7 @@ def _help_template() -> str:
         "                   budget of this invocation: a resumed run gets all N minutes again",
         "  resume=RUN_DIR   continue RUN_DIR exactly; only plain keys can change (total_frames=...,",
         "                   max_minutes=...)", "",
+        "keys (hepi/rl/config.py: types, defaults and bounds):", config.help_text(), "",
         "config, with the overrides given (override any key, e.g. seed=3 algo.cov_bound=0.0025):", "",
         "$CONFIG",
         "Hydra's own options: hepi train --hydra-help", "",
