@@ -252,3 +252,24 @@ def test_the_handed_invariant_is_kept_by_rotations_about_z_and_flips_under_a_mir
     assert resolve_handed("hemisphere", None) and not resolve_handed("sphere", None)
     with pytest.raises(ValueError, match="handed"):
         resolve_handed("sphere", True)
+
+
+@pytest.mark.parametrize("kind", ("circle", "sphere", "hemisphere"))
+def test_the_vector_readout_ignores_a_constant_over_the_grid_and_is_plain_on_zero_mean_grids(kind):
+    """readout's v = mean_o (f(o) - mean f) o: a constant added to f changes nothing on any grid, and
+    on the circle (whose orientations sum to zero) v equals the uncentred mean_o f(o) o."""
+    from hepi.nn.geometry import orientation_grid
+    from hepi.nn.ponita import readout
+
+    grid = orientation_grid(kind, 8).double()
+    f = torch.randn(2, 3, 8, 4, generator=torch.Generator().manual_seed(0), dtype=D64)
+    c, v = readout(f, grid)
+    c2, v2 = readout(f + 5.0, grid)
+    torch.testing.assert_close(v2, v, rtol=0, atol=1e-12)
+    torch.testing.assert_close(c2, c + 5.0, rtol=0, atol=1e-12)
+    plain = torch.einsum("bnok,od->bnkd", f[..., 2:], grid) / 8
+    if kind == "circle":
+        torch.testing.assert_close(v, plain, rtol=0, atol=1e-12)
+    if kind == "hemisphere":  # the constant part of f would have pointed up: mean o = (0, 0, 1/2)
+        assert abs(float(grid[:, 2].mean()) - 0.5) < 1e-9
+        assert (v - plain).abs().max() > 1e-3
