@@ -56,3 +56,30 @@ def test_validated_names_an_unknown_key_of_a_python_dict():
     with pytest.raises(ValueError, match="lr_actr") as err:
         validated({"lr_actr": 1e-3})
     assert "\n" not in str(err.value)
+
+
+def _signature_defaults(target) -> dict:
+    import importlib
+    import inspect
+
+    if isinstance(target, str):
+        module, name = target.split(":")
+        target = getattr(importlib.import_module(module), name)
+    return {k: p.default for k, p in inspect.signature(target.__init__).parameters.items()
+            if p.default is not inspect.Parameter.empty}
+
+
+def test_the_model_and_algo_yamls_restate_the_code_defaults_and_never_differ():
+    """configs/model/*.yaml and configs/algo/*.yaml list the paper's values so that --help shows them
+    and sweeps can address them; each equals the constructor's default, so a default lives in code."""
+    from hepi.nn import POLICIES
+    from hepi.rl.trainer import ALGOS
+
+    for name, (target, _) in POLICIES.items():
+        options = _compose(f"model={name}").model.options
+        defaults = _signature_defaults(target)
+        assert options and all(defaults[k] == v for k, v in options.items()), (name, dict(options), defaults)
+    for name, cls in ALGOS.items():
+        algo = {k: v for k, v in validated(_compose(f"algo={name}"))["algo"].items() if k != "name"}
+        defaults = _signature_defaults(cls)
+        assert algo and all(defaults[k] == v for k, v in algo.items()), (name, algo, defaults)
