@@ -1,12 +1,13 @@
 """Summaries of learning runs for docs/RESULTS.md: one row per run directory.
 
     python scripts/learning_summary.py RUN_DIR... [--eval eval-200.json] [--target 0.8] \
-        [--out benchmarks/results/learning.json]
+        [--out benchmarks/results/learning.json [--append]]
 
 Per run: task, model, algo, seed, the task options that define the benchmark (features, yaw rule,
 shapes), the budget, frames and frames/s, the first evaluation at or above ``--target`` success
 (frames, wall-clock minutes), the best and last evaluation success, and the final ``hepi eval``
-(``--eval``, a file in the run directory) when there is one. Prints a Markdown table.
+(``--eval``, a file in the run directory) when there is one. Prints a Markdown table. ``--append``
+keeps the rows already in ``--out`` (runs summarized again replace their old row).
 """
 
 from __future__ import annotations
@@ -79,10 +80,14 @@ def main() -> None:
     parser.add_argument("--eval", default="eval-200.json", help="the final evaluation's file in each run")
     parser.add_argument("--target", type=float, default=0.8)
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--append", action="store_true", help="keep the rows already in --out")
     args = parser.parse_args()
     rows = [summarize(d, args.eval, args.target) for d in args.runs]
     print(markdown(rows))
     if args.out:
+        if args.append and args.out.is_file():
+            names = {r["run"] for r in rows}
+            rows = [r for r in json.loads(args.out.read_text()) if r["run"] not in names] + rows
         args.out.write_text(json.dumps(rows, indent=2) + "\n")
         print(f"wrote {args.out}")
 
