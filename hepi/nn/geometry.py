@@ -65,11 +65,12 @@ def pair_invariants(rel: Tensor, grid: Tensor, dim: int, handed: bool = False) -
     other way for its mirror image (a yaw rate about z is a pseudoscalar).
     """
     a1 = rel @ grid.T  # [..., O]
-    signed = rel[..., None, 1] * grid[:, 0] - rel[..., None, 0] * grid[:, 1]  # (o x rel) . z
-    if dim == 2:
-        return torch.stack([a1, signed], dim=-1)
-    a2 = (rel[..., None, :] - a1[..., None] * grid).norm(dim=-1)
-    return torch.stack([a1, a2, signed] if handed else [a1, a2], dim=-1)
+    invariants = [a1]
+    if dim == 3:
+        invariants.append((rel[..., None, :] - a1[..., None] * grid).norm(dim=-1))
+    if dim == 2 or handed:  # (o x rel) . z
+        invariants.append(rel[..., None, 1] * grid[:, 0] - rel[..., None, 0] * grid[:, 1])
+    return torch.stack(invariants, dim=-1)
 
 
 def planar_frames(grid: Tensor, degree: int) -> Tensor:

@@ -6,8 +6,8 @@ The configuration is a dict (from Hydra, see ``configs/``, or partial from Pytho
 of :class:`hepi.rl.config.TrainConfig`, which fills in and checks the rest. A run lives in one
 directory: ``config.yaml``, ``task.json`` (the task's resolved options - features, shapes, yaw
 rule, ... with the code's defaults filled in - and its feature names: what the benchmark was),
-``last.pt`` (resumable), ``best.pt`` (best evaluation
-success rate, ties broken by return), ``log.jsonl``, ``tb/``.
+``last.pt`` (resumable), ``best.pt`` (best evaluation success rate, ties broken by return),
+``log.jsonl``, ``tb/``.
 
 Each iteration collects ``rollout_steps`` (a multiple of the horizon) steps of ``num_envs`` envs,
 so iterations end at episode boundaries, where the task has just drawn new scenes. The
