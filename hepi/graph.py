@@ -67,11 +67,13 @@ class Graph:
         return self.obj.pos.shape[0]
 
     def to(self, device: torch.device | str) -> Graph:
+        """The graph on ``device``; CPU -> CUDA copies go through pinned memory, non-blocking."""
+        move = _mover(torch.device(device))
         return Graph(
-            obj=_nodes_to(self.obj, device),
-            act=_nodes_to(self.act, device),
-            critic=_nodes_to(self.critic, device),
-            edges={k: (None if v is None else v.to(device)) for k, v in self.edges.items()},
+            obj=_nodes_to(self.obj, move),
+            act=_nodes_to(self.act, move),
+            critic=_nodes_to(self.critic, move),
+            edges={k: (None if v is None else move(v)) for k, v in self.edges.items()},
         )
 
     def index(self, idx: Tensor | slice) -> Graph:
@@ -87,8 +89,16 @@ class Graph:
         return replace(self, **changes)
 
 
-def _nodes_to(nodes: NodeSet, device: torch.device | str) -> NodeSet:
-    return NodeSet(*(getattr(nodes, f.name).to(device) for f in fields(NodeSet)))
+def _mover(device: torch.device):
+    """Tensor -> tensor on ``device``. To CUDA from the CPU: pinned, then an asynchronous copy (CUDA
+    orders it before the kernels that read it on the same stream)."""
+    if device.type != "cuda":
+        return lambda t: t.to(device)
+    return lambda t: t.pin_memory().to(device, non_blocking=True) if t.device.type == "cpu" else t.to(device)
+
+
+def _nodes_to(nodes: NodeSet, move) -> NodeSet:
+    return NodeSet(*(move(getattr(nodes, f.name)) for f in fields(NodeSet)))
 
 
 def stack_graphs(graphs: list[Graph]) -> Graph:

@@ -173,3 +173,24 @@ def test_sharded_updates_match_unsharded_ones(full_run, tmp_path):
 
 def test_keep_freed_memory_reports_whether_glibc_took_the_settings():
     assert keep_freed_memory() is (platform.libc_ver()[0] == "glibc")
+
+
+def test_a_missing_cuda_device_is_named(tiny_train_config):
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a CUDA GPU")
+    with pytest.raises(ValueError, match="sees no CUDA GPU here; use device=cpu"):
+        Trainer(tiny_train_config(device="cuda"), progress=False)
+    with pytest.raises(ValueError, match="not a torch device"):
+        Trainer(tiny_train_config(device="gpu0"), progress=False)
+
+
+def test_a_gpu_trained_policy_loads_on_a_machine_without_one(full_run, tmp_path):
+    from hepi.rl import checkpoint
+
+    _, run_dir = full_run
+    state = checkpoint.load(run_dir / "best.pt")
+    state["config"]["device"] = "cuda:0"
+    checkpoint.save(tmp_path / "best.pt", state)
+    run = checkpoint.load_policy(tmp_path)
+    expected = "cuda" if torch.cuda.is_available() else "cpu"
+    assert run.device.type == expected and next(run.policy.parameters()).device.type == expected

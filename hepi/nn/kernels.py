@@ -31,6 +31,9 @@ from torch.profiler import record_function
 # oversubscribed, so fewer, larger blocks win (docs/RESULTS.md, Networks).
 BLOCK_ROWS = 1 << 17
 SERIAL_BLOCK_BYTES = 1 << 21
+# On a GPU, blocks only bound the memory (each block is a few kernel launches; a launch of fewer
+# rows leaves the device idle): 2^21 rows of 64 float32 take 512 MiB.
+CUDA_BLOCK_ROWS = 1 << 21
 SLOT_ADDS = 8  # neighbourhoods of up to this many slots sum their messages by adds (_sum_slots)
 ROW_QUANTUM = 256  # shared-kernel rows are padded to a multiple of this (see _KernelRows)
 
@@ -57,14 +60,16 @@ def _flat_index(idx: Tensor, Ns: int) -> Tensor:
     return (idx + offset).reshape(-1)
 
 
-def _block_rows(dtype: torch.dtype) -> int:
+def _block_rows(dtype: torch.dtype, device: torch.device) -> int:
+    if device.type == "cuda":
+        return CUDA_BLOCK_ROWS
     if torch.get_num_threads() > 1:
         return BLOCK_ROWS
     return min(BLOCK_ROWS, SERIAL_BLOCK_BYTES // (64 * dtype.itemsize))
 
 
-def _blocks(batch: int, rows_per_graph: int, dtype: torch.dtype) -> list[slice]:
-    size = max(1, _block_rows(dtype) // max(1, rows_per_graph))
+def _blocks(batch: int, rows_per_graph: int, dtype: torch.dtype, device: torch.device) -> list[slice]:
+    size = max(1, _block_rows(dtype, device) // max(1, rows_per_graph))
     return [slice(i, min(i + size, batch)) for i in range(0, batch, size)]
 
 
@@ -152,7 +157,7 @@ class SpatialConv(Function):
         ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
         senders, rows = _Senders(x, idx, valid, ws), _KernelRows(poly, O, pairs, ws)
-        for s in _blocks(B, Nd * K * O, cdt):
+        for s in _blocks(B, Nd * K * O, cdt, x.device):
             n = s.stop - s.start
             basis = mlp.forward(rows.poly(s))
             with record_function("kernel_projection"):
@@ -175,7 +180,7 @@ class SpatialConv(Function):
         senders = _Senders(x, idx, valid, ws, need_grad=ctx.needs_input_grad[6])
         rows = _KernelRows(poly, O, ctx.pairs, ws)
         grad = grad.contiguous()
-        for s in _blocks(B, Nd * K * O, cdt):
+        for s in _blocks(B, Nd * K * O, cdt, x.device):
             n = s.stop - s.start
             basis = mlp.forward(rows.poly(s))
             g = grad[s, :, None].to(cdt)  # [n, Nd, 1, O, C]
@@ -370,7 +375,7 @@ class FibreMix(Function):
             out = torch.addmm(bias_c.repeat(O), rows.view(B * N, O * C).to(cdt), w)
         else:
             out = x.new_empty(B * N, O, C, dtype=cdt)
-            blocks = _row_blocks(B * N, O * C, torch.float32)  # see backward
+            blocks = _row_blocks(B * N, O * C, torch.float32, x.device)  # see backward
             xc = x.new_empty(C, blocks[0].stop - blocks[0].start, O, dtype=cdt)
             y = torch.empty_like(xc)
             for s in blocks:
@@ -396,7 +401,7 @@ class FibreMix(Function):
         d_kt = torch.zeros(kt.shape, dtype=k_dtype, device=kt.device)
         # float32-sized node blocks in either dtype: the layout copies are fastest at 512 nodes of O C = 1024
         # (13 k nodes, bf16, fwd+bwd: 256 / 512 / 1024 nodes per block -> 106 / 109 / 147 ms)
-        blocks = _row_blocks(B * N, O * C, torch.float32)
+        blocks = _row_blocks(B * N, O * C, torch.float32, rows.device)
         size = blocks[0].stop - blocks[0].start
         gc, xt = kt.new_empty(C, size, O), kt.new_empty(C, O, size)
         dxc = None if ctx.dense else torch.empty_like(gc)
@@ -435,7 +440,7 @@ class GeluMLP(Function):
         w1_c, b1_c, w2_c, b2_c = _cast(cdt, w1, b1, w2, b2)
         H = w1.shape[0]
         y = rows.new_empty(rows.shape[0], w2.shape[0], dtype=cdt)
-        blocks = _row_blocks(rows.shape[0], H, cdt)
+        blocks = _row_blocks(rows.shape[0], H, cdt, rows.device)
         ws = _Workspace(cdt, x.device)
         for s in blocks:
             n = s.stop - s.start
@@ -457,7 +462,7 @@ class GeluMLP(Function):
         d_w1, d_w2 = torch.zeros_like(w1), torch.zeros_like(w2)
         d_b1, d_b2 = w1.new_zeros(H), w1.new_zeros(D)
         d_x = rows.new_empty(rows.shape, dtype=cdt) if ctx.needs_input_grad[0] else None
-        blocks = _row_blocks(rows.shape[0], H, cdt)
+        blocks = _row_blocks(rows.shape[0], H, cdt, rows.device)
         ws = _Workspace(cdt, rows.device)
         for s in blocks:
             n = s.stop - s.start
@@ -477,9 +482,9 @@ class GeluMLP(Function):
         return d_x, d_w1, d_b1, d_w2, d_b2, None, None
 
 
-def _row_blocks(num_rows: int, width: int, dtype: torch.dtype) -> list[slice]:
-    """Row blocks of about _block_rows(dtype) * 64 elements of a ``width``-wide activation."""
-    size = max(1, _block_rows(dtype) * 64 // width)
+def _row_blocks(num_rows: int, width: int, dtype: torch.dtype, device: torch.device) -> list[slice]:
+    """Row blocks of about _block_rows(dtype, device) * 64 elements of a ``width``-wide activation."""
+    size = max(1, _block_rows(dtype, device) * 64 // width)
     return [slice(i, min(i + size, num_rows)) for i in range(0, num_rows, size)]
 
 

@@ -20,6 +20,7 @@ from torch import Tensor, nn
 
 from hepi.graph import Graph
 from hepi.nn import make_policy
+from hepi.rl.device import inference_device
 from hepi.rl.normalize import VecNormalizer
 from hepi.tasks.registry import spec as task_spec
 
@@ -112,8 +113,9 @@ def set_global_rng_state(state: dict[str, Any]) -> None:
 
 @dataclass
 class PolicyCheckpoint:
-    """What inference needs from a checkpoint: the policy (eval mode, on ``device``), its frozen
-    normalizer, the task it was trained on, the run's config and how far the run had trained."""
+    """What inference needs from a checkpoint: the policy (eval mode, on ``device``: the run's, or the
+    CPU where this machine lacks it), its frozen normalizer, the task it was trained on, the run's
+    config and how far the run had trained."""
 
     policy: nn.Module
     normalizer: VecNormalizer
@@ -157,7 +159,7 @@ def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
     cfg = state["config"]
     options = dict(cfg["task"].get("options") or {})
     spec = task_spec(cfg["task"]["id"], **options)
-    device = torch.device(cfg["device"])
+    device = inference_device(cfg["device"])
     policy = make_policy(cfg["model"]["name"], spec, **(cfg["model"].get("options") or {}))
     policy.load_state_dict(state["policy"])
     normalizer = VecNormalizer.for_spec(spec, floor=cfg["normalizer"]["floor"])

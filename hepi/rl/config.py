@@ -84,7 +84,11 @@ class TrainConfig:
     seed: int = 0
     """Seed of the networks, the training scenes and the action noise."""
     device: str = "cpu"
-    """torch device of the networks (the physics runs on the CPU)."""
+    """torch device of the networks and updates: cpu | cuda | cuda:N (observations go there once a step)."""
+    backend: str = "mujoco"
+    """Physics: mujoco (MuJoCo's C engine on CPU threads) | mujoco-warp (MuJoCo Warp; the warp extra)."""
+    warp_device: str | None = None
+    """MuJoCo Warp's device (null: cuda:0 when Warp sees a GPU, else its cpu)."""
     threads: int | None = field(default=None, metadata={"min": 1})
     """torch CPU threads (null: torch's default)."""
     shards: int = _positive(1)

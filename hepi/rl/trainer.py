@@ -36,6 +36,7 @@ from hepi.nn import make_critic, make_policy
 from hepi.nn.parallel import ShardedBackward
 from hepi.rl import checkpoint
 from hepi.rl.config import validated
+from hepi.rl.device import torch_device
 from hepi.rl.episodes import run_episodes
 from hepi.rl.gaussian import flat, log_prob
 from hepi.rl.logger import Logger
@@ -106,9 +107,11 @@ class Trainer:
             keep_freed_memory()
         self.shards = ShardedBackward(cfg["shards"])
         torch.manual_seed(cfg["seed"])
-        self.device = torch.device(cfg["device"])
+        self.device = torch_device(cfg["device"])
+        self.physics = {"backend": cfg["backend"], "warp_device": cfg["warp_device"]}
         task_opts = cfg["task"]["options"]
-        self.task = hepi.make(cfg["task"]["id"], cfg["num_envs"], seed=cfg["seed"], **task_opts)
+        self.task = hepi.make(cfg["task"]["id"], cfg["num_envs"], seed=cfg["seed"], **self.physics,
+                              **task_opts)
         self.spec = self.task.spec
         _check_sizes(cfg, self.spec.horizon)
         self.policy = make_policy(cfg["model"]["name"], self.spec, **cfg["model"]["options"])
@@ -243,7 +246,8 @@ class Trainer:
         key = (num_envs, seed)
         if self._eval_task is None or self._eval_task[0] != key:
             opts = self.cfg["task"]["options"]
-            self._eval_task = (key, hepi.make(self.cfg["task"]["id"], num_envs, seed=seed, **opts))
+            self._eval_task = (key, hepi.make(self.cfg["task"]["id"], num_envs, seed=seed, **self.physics,
+                                              **opts))
         return run_episodes(self._eval_task[1], self.policy, self.normalizer, str(self.device))
 
     # ------------------------------------------------------------------ checkpoints

@@ -1,4 +1,5 @@
-"""The batched MuJoCo task engine: many envs stepped in lockstep by one ``mujoco.batch.Batch``.
+"""The batched MuJoCo task engine: many envs stepped in lockstep by one ``mujoco.batch.Batch``
+(or its MuJoCo Warp counterpart, ``backend="mujoco-warp"``: hepi.tasks.physics).
 
 A task subclass supplies the physics and the meaning; this class does the bookkeeping:
 
@@ -10,7 +11,8 @@ Class attributes
     ``features``: "paper" | "assisted"; a task reads ``self.options[name]``, resolved and checked;
     an option may not take the name of a BatchedTask attribute), LENGTH_SCALE (m, the unit
     networks measure edge offsets in), SCENE_STATE (names of the per-env array attributes that
-    sample_scenes writes besides the physics state, e.g. the target).
+    sample_scenes writes besides the physics state, e.g. the target), WARP_SIZES (MuJoCo Warp's
+    per-world contact and constraint buffers).
 Hooks
     make_spec(**options) -> TaskSpec           (classmethod; no physics; dt = cls.env_dt())
     check_options(options) -> None              (raise ValueError on bad values)
@@ -57,6 +59,7 @@ import torch
 
 from hepi.graph import Graph
 from hepi.spec import TaskSpec
+from hepi.tasks.physics import make_batch
 
 QPOS_LIMIT = 1e3  # |qpos| beyond this counts as a blow-up
 QVEL_LIMIT = 1e3  # |qvel| beyond this counts as a blow-up
@@ -79,6 +82,7 @@ class BatchedTask:
     OPTIONS: dict[str, Any] = {"features": "paper"}
     LENGTH_SCALE: float = 1.0  # m, the unit networks measure edge offsets in (TaskSpec.length_scale)
     SCENE_STATE: tuple[str, ...] = ()  # per-env array attributes sampled with the scene
+    WARP_SIZES: dict[str, int] | None = None  # MuJoCo Warp's per-world buffers (naconmax, njmax)
     # Set by __init__ (with the methods and constants above, names no option may take):
     options: Mapping[str, Any]  # the resolved options (read-only), checked against OPTIONS
     num_envs: int
@@ -88,7 +92,8 @@ class BatchedTask:
     dt: float  # s, one env step (env_dt())
     models: list[mujoco.MjModel]  # one per env
     model: mujoco.MjModel  # env 0's
-    batch: mujoco.batch.Batch
+    backend: str  # the physics: "mujoco" | "mujoco-warp"
+    batch: mujoco.batch.Batch  # or hepi.tasks.physics.WarpBatch, with the same calls
     qpos: np.ndarray  # [B, nq], qvel [B, nv], ctrl [B, nu]: bound views of the Batch's arrays
     qvel: np.ndarray
     ctrl: np.ndarray
@@ -105,7 +110,10 @@ class BatchedTask:
             raise TypeError(f"{cls.__name__}.OPTIONS: option name(s) {clash} are BatchedTask attributes "
                             f"or private; give the option another name")
 
-    def __init__(self, num_envs: int, seed: int = 0, nthread: int | None = None, **options):
+    def __init__(self, num_envs: int, seed: int = 0, nthread: int | None = None, backend: str = "mujoco",
+                 warp_device: str | None = None, **options):
+        """``num_envs`` envs; nthread: MuJoCo's threads (None: every CPU); backend: the physics,
+        "mujoco" or "mujoco-warp" (hepi.tasks.physics), warp_device: MuJoCo Warp's device."""
         if not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.options = MappingProxyType(self.resolve_options(**options))
@@ -118,9 +126,9 @@ class BatchedTask:
         if len(models) != self.num_envs:
             raise RuntimeError(f"build_models returned {len(models)} models for {self.num_envs} envs")
         self.model = models[0]
-        self.batch = mujoco.batch.Batch(self.model, self.num_envs, nthread=nthread or os.cpu_count() or 1)
-        if any(m is not self.model for m in models):
-            self.batch.set_models(models)
+        self.backend = backend
+        self.batch = make_batch(backend, models, nthread=nthread or os.cpu_count() or 1, device=warp_device,
+                                sizes=self.WARP_SIZES)
         self.models = models
         self.qpos = self.batch.bind("qpos")
         self.qvel = self.batch.bind("qvel")
