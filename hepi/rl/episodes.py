@@ -19,8 +19,9 @@ def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str
     before normalization (e.g. the observation noise of :mod:`hepi.eval.noise`); None: unchanged.
 
     Returns return_mean, return_std (undiscounted, over envs), success_rate (at the episode's
-    last step), num_episodes, and term/<name>: each raw (unweighted) reward term summed over the
-    episode times dt, averaged over envs.
+    last step), num_episodes, term/<name>: each raw (unweighted) reward term summed over the
+    episode times dt, averaged over envs, and final/<name>: the raw term at the episode's last
+    step, averaged over envs (e.g. the final shape error).
     """
     was_training = policy.training
     policy.eval()
@@ -46,4 +47,5 @@ def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str
         "num_episodes": B,
     }
     out.update({f"term/{k}": (v.mean() * task.dt).item() for k, v in terms.items()})
+    out.update({f"final/{k}": v.double().mean().item() for k, v in info["reward_terms"].items()})
     return out
