@@ -54,10 +54,11 @@ def test_trust_region_projection_on_cuda_matches_the_cpu(kind):
         torch.testing.assert_close(a.cpu(), b, atol=1e-5, rtol=1e-4)
 
 
-def test_trainer_iterates_on_cuda(tmp_path, tiny_train_config):
+@pytest.mark.parametrize("autocast", [False, True])
+def test_trainer_iterates_on_cuda(tmp_path, tiny_train_config, autocast):
     from hepi.rl.trainer import Trainer
 
-    trainer = Trainer(tiny_train_config(device="cuda"), run_dir=tmp_path, progress=False)
+    trainer = Trainer(tiny_train_config(device="cuda", autocast=autocast), run_dir=tmp_path, progress=False)
     trainer.train()
     assert trainer.frames == 800 and (tmp_path / "best.pt").is_file()
     assert next(trainer.policy.parameters()).device.type == "cuda"

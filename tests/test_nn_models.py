@@ -43,6 +43,25 @@ def test_every_model_runs_on_every_task_and_trains_every_parameter(name, task):
 
 
 @pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("task", ["rigid-sliding", "rigid-insertion", "cloth-hanging"])
+def test_every_model_runs_under_bfloat16_autocast(name, task):
+    """The trainer's autocast option: bfloat16 outputs within bfloat16 rounding of float32, gradients."""
+    spec, graph = SPECS[task], random_graph(SPECS[task], 4)
+    torch.manual_seed(0)
+    policy = make_policy(name, spec)
+    reference, _ = policy.mean_std(graph)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        mean, std = policy.mean_std(graph)
+    assert mean.dtype == torch.bfloat16
+    err = (mean.float() - reference).abs().max() / reference.abs().max()
+    assert err < 0.05, f"{name}: relative difference {err:.3f} to float32"
+    target = torch.randn(mean.shape, generator=torch.Generator().manual_seed(1))
+    (((target - mean.float()) / std.float()) ** 2 + std.float().log()).sum().backward()
+    grads = [p.grad for p in policy.parameters() if p.requires_grad]
+    assert all(g is not None and torch.isfinite(g).all() for g in grads)
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_every_model_runs_on_high_resolution_rigid_graphs(name):
     spec = high_res(SPECS["rigid-pushing"], 2000)
     _check_model(name, spec, random_graph(spec, 2, min_real=1000))

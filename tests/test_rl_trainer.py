@@ -2,6 +2,7 @@
 exact resume after an interruption, NaN handling, eval.json, CLI errors."""
 
 import json
+import math
 import platform
 from types import SimpleNamespace
 
@@ -194,3 +195,14 @@ def test_a_gpu_trained_policy_loads_on_a_machine_without_one(full_run, tmp_path)
     run = checkpoint.load_policy(tmp_path)
     expected = "cuda" if torch.cuda.is_available() else "cpu"
     assert run.device.type == expected and next(run.policy.parameters()).device.type == expected
+
+
+def test_autocast_trains_in_mixed_precision(tiny_train_config, tmp_path):
+    """autocast=true: the networks' forward passes in bfloat16, the losses finite, the run complete."""
+    trainer = Trainer(tiny_train_config(autocast=True, total_frames=400), run_dir=tmp_path, progress=False)
+    batch, _ = trainer.collect()
+    assert batch.means.dtype == torch.float32 and torch.isfinite(batch.means).all()
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        assert trainer.policy.mean_std(batch.obs.index(slice(0, 4)))[0].dtype == torch.bfloat16
+    stats = trainer.update(batch)
+    assert all(math.isfinite(v) for v in stats.values())

@@ -12,6 +12,7 @@ depthwise fibre kernel that mixes orientations (averaged over the grid).
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import torch
@@ -196,8 +197,9 @@ class FibreBundleConv(nn.Module):
 
     def _attention_message(self, x_src: Tensor, nbr: Neighbours, basis: EdgeBasis, x_dst: Tensor) -> Tensor:
         """Attention-weighted message [B, Nd, O, C], plain autograd (autocast in ``compute``)."""
+        # float32 (compute None) leaves the caller's autocast state as it is
         device = x_src.device.type
-        with torch.autocast(device, dtype=self.compute or x_src.dtype, enabled=self.compute is not None):
+        with nullcontext() if self.compute is None else torch.autocast(device, dtype=self.compute):
             dense = basis.dense()
             kernel = self.kernel(dense)  # [B, Nd, K, O, C]
             if nbr.idx is None:  # index neighbourhoods gather zeros on invalid slots

@@ -145,8 +145,7 @@ class Trainer:
         for _ in range(cfg["rollout_steps"]):
             self.normalizer.update(obs)
             nobs = self.normalizer(obs, noise_std=noise, generator=self.generator).to(self.device)
-            mean, std = self.policy.mean_std(nobs)
-            value = self.critic(nobs)
+            mean, std, value = self._forward(nobs)
             eps = torch.randn(mean.shape, generator=self.generator).to(self.device)
             action = mean + std * eps
             var = std**2
@@ -168,7 +167,7 @@ class Trainer:
                     v[done] = 0.0
                 ep_return[done] = 0.0
         self.obs = obs
-        last_value = self.critic(self.normalizer(obs).to(self.device))
+        last_value = self._forward(self.normalizer(obs).to(self.device))[2]
         batch = roll.finish(last_value, cfg["gamma"], cfg["lam"])
         batch.obs = batch.obs.to(self.device)
         stats = {"train/instabilities": float(instabilities)}
@@ -213,14 +212,22 @@ class Trainer:
         The two losses have disjoint parameters, so one backward of their sum gives each its
         gradient; both are also returned (detached) in the stats.
         """
-        mean, std = self.policy.mean_std(mb.obs)
+        mean, std, values = self._forward(mb.obs)
         pi_loss, stats = self.objective(flat(mean), flat(std**2), flat(mb.actions), mb.log_probs,
                                         flat(mb.means), flat(mb.variances), adv, progress)
-        v_loss = self._value_loss(self.critic(mb.obs), mb.values, mb.returns)
+        v_loss = self._value_loss(values, mb.values, mb.returns)
         critic_loss = self.cfg["critic_coef"] * v_loss
         stats.update(value_loss=v_loss.detach(), actor_loss=pi_loss.detach(),
                      critic_loss=critic_loss.detach())
         return pi_loss + critic_loss, stats
+
+    def _forward(self, obs: Graph) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Policy mean and std [B, *action_shape] and critic value [B], in float32; with ``autocast``
+        the networks run under torch.autocast in bfloat16 (the objectives stay in float32/64)."""
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.cfg["autocast"]):
+            mean, std = self.policy.mean_std(obs)
+            value = self.critic(obs)
+        return mean.float(), std.float(), value.float()
 
     def _value_loss(self, values, old_values, returns):
         clip = self.cfg["value_clip"]
