@@ -206,3 +206,18 @@ def test_autocast_trains_in_mixed_precision(tiny_train_config, tmp_path):
         assert trainer.policy.mean_std(batch.obs.index(slice(0, 4)))[0].dtype == torch.bfloat16
     stats = trainer.update(batch)
     assert all(math.isfinite(v) for v in stats.values())
+
+
+def test_reward_scale_scales_what_the_learner_sees_not_what_is_logged():
+    """With the critic's values zeroed, GAE returns are linear in the rewards: reward_scale s gives
+    s times the returns of the unscaled run; the logged training return stays the task's."""
+    batches = []
+    for scale in (1.0, 0.001):
+        trainer = Trainer(_cfg(f"reward_scale={scale}"), progress=False)
+        with torch.no_grad():
+            trainer.critic.outer[-1].weight.zero_()
+            trainer.critic.outer[-1].bias.zero_()
+        batches.append(trainer.collect())
+    (plain, plain_stats), (scaled, scaled_stats) = batches
+    torch.testing.assert_close(scaled.returns, 0.001 * plain.returns, rtol=1e-4, atol=1e-9)
+    assert scaled_stats["train/return_mean"] == pytest.approx(plain_stats["train/return_mean"], rel=1e-6)

@@ -122,6 +122,9 @@ class TrainConfig:
     """Clip range of the value update around the old values (null: none)."""
     max_grad_norm: float | None = field(default=None, metadata={"gt": 0})
     """Gradient clipping by global norm (null: none)."""
+    reward_scale: float = field(default=1.0, metadata={"gt": 0})
+    """The learner's rewards are the task's times this (critic targets near 1; the same optimal
+    policy); returns are logged and evaluated unscaled."""
     gamma: float = field(default=0.99, metadata={"gt": 0, "max": 1})
     """Discount factor."""
     lam: float = field(default=0.95, metadata={"min": 0, "max": 1})

@@ -154,7 +154,8 @@ class Trainer:
             # (docs/EXTENDING.md, "The time limit"); the results of docs/RESULTS.md were measured so
             done = terminated | truncated
             logp = log_prob(flat(mean), flat(var), flat(action))
-            roll.add(nobs, action, logp, mean, var, value, reward.to(self.device), done.to(self.device))
+            scaled = (reward * cfg["reward_scale"]).to(self.device)
+            roll.add(nobs, action, logp, mean, var, value, scaled, done.to(self.device))
             instabilities += info["instabilities"]
             ep_return += reward.double()
             for k, v in info["reward_terms"].items():
