@@ -113,3 +113,19 @@ def test_trainer_on_mujoco_warp(tmp_path, tiny_train_config):
     trainer.train()
     assert trainer.frames == 800 and isinstance(trainer._eval_task[1].batch, WarpBatch)
     assert (tmp_path / "best.pt").is_file()
+
+
+def test_full_warp_buffers_count_as_mujoco_warnings():
+    """Contacts or constraint rows dropped for want of buffer space raise the warning counters that
+    tasks treat as an instability (the env is reset and counted), per world."""
+    xml = """<mujoco><worldbody><geom type="plane" size="1 1 0.1"/>
+    <body pos="0 0 0.05"><freejoint/><geom type="box" size="0.05 0.05 0.05"/></body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    roomy = make_batch("mujoco-warp", [model, model], device="cpu")
+    tight = make_batch("mujoco-warp", [model, model], device="cpu", sizes={"nconmax": 1, "njmax": 2})
+    for batch in (roomy, tight):
+        batch.step(np.array([1]), nstep=5)
+    assert not roomy.warning.any()
+    counts = tight.warning[:, :, 1]
+    assert counts[0].sum() == 0  # not stepped
+    assert counts[1, mujoco.mjtWarning.mjWARN_CONTACTFULL] == 1  # the box's corners: 4 contacts, room for 1

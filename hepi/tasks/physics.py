@@ -36,7 +36,8 @@ _STATE_FIELDS = {
     mujoco.mjtState.mjSTATE_USERDATA: "userdata", mujoco.mjtState.mjSTATE_PLUGIN: "plugin_state",
     mujoco.mjtState.mjSTATE_PLASTIC: "plastic",
 }
-# MuJoCo Warp's overflow flags -> the MuJoCo warning a task counts as an instability
+# MuJoCo Warp's overflow flags (a buffer was full: contacts or constraint rows were dropped) -> the
+# MuJoCo warning a task counts as an instability (the env is reset and counted)
 _OVERFLOW_WARNING = {1: mujoco.mjtWarning.mjWARN_CNSTRFULL, 2: mujoco.mjtWarning.mjWARN_CNSTRFULL,
                      4: mujoco.mjtWarning.mjWARN_CONTACTFULL, 8: mujoco.mjtWarning.mjWARN_CONTACTFULL,
                      16: mujoco.mjtWarning.mjWARN_CONTACTFULL}
@@ -151,11 +152,12 @@ class WarpBatch:
                     self._advance(g, nstep)
             out = buffer.numpy()
             self.state[rows[take]] = out[take]
-            flags = int(data.overflow.numpy().max()) if data.overflow.shape else 0
-            if flags:
+            flags = data.overflow.numpy()  # per world (or one for all): OverflowType bits
+            if flags.any():
+                flags = np.broadcast_to(flags if flags.size == rows.size else flags.max(), rows.shape)
                 for bit, warning in _OVERFLOW_WARNING.items():
-                    if flags & bit:
-                        self.warning[rows[take], warning, 1] += 1
+                    hit = take & (flags & bit != 0)
+                    self.warning[rows[hit], warning, 1] += 1
                 data.overflow.zero_()
 
     def _advance(self, group: int, nstep: int) -> None:
