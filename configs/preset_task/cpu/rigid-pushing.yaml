@@ -1,10 +1,11 @@
-# Rigid-Pushing on a 2-core CPU: all ten shapes, 32 envs x 100 steps; training noise 0.01 (ref).
-# Same sizes as the tuned rigid-sliding preset.
-num_envs: 32
+# Rigid-Pushing on a 2-core CPU: all ten shapes, 128 envs x 100 steps = 12800 frames per iteration
+# (as insertion: with 32 envs the rod did not learn to approach in 259k frames; docs/RESULTS.md,
+# Learning), minibatch 512 (sliding's 25 steps per epoch); training noise 0.01 (ref).
+num_envs: 128
 rollout_steps: 100
 total_frames: 4000000
 max_minutes: 90
-minibatch_size: 128
+minibatch_size: 512
 epochs: 2
 lr_actor: 1.0e-3
 lr_critic: 1.0e-3
