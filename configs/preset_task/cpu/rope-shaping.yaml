@@ -1,4 +1,7 @@
-# Rope-Shaping on a 2-core CPU: 16 envs x 200 steps = 3200 frames per batch.
+# Rope-Shaping on a 2-core CPU: 16 envs x 200 steps = 3200 frames per batch. Its returns are about
+# -5000 an episode (the shape descriptor's squared error); reward_scale brings the critic's targets
+# near those of the other tasks (Adam moves a critic's outputs by about lr per step), and the
+# trust-region coefficient is rope-closing's (docs/RESULTS.md, Learning).
 num_envs: 16
 rollout_steps: 200
 total_frames: 400000
@@ -6,8 +9,9 @@ max_minutes: 90
 minibatch_size: 200
 epochs: 5
 max_grad_norm: 1.0
+reward_scale: 0.001
 eval:
   num_envs: 16
 trust_region:
-  coef: 1.0
+  coef: 4.0
   cov_bound: 0.0025
