@@ -26,13 +26,11 @@ from pathlib import Path
 
 import mujoco
 import torch
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 import hepi
 from hepi.nn import make_policy
 from hepi.nn.synthetic import random_graph
-from hepi.rl import train_cli
+from hepi.rl.train_cli import compose_config
 from hepi.rl.trainer import Trainer
 from hepi.tasks.registry import spec as task_spec
 
@@ -59,15 +57,6 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def paper_config(task_id: str, overrides: list[str]) -> dict:
-    """``hepi train preset=paper task=<task_id> model=hepi <overrides>`` as a plain dict."""
-    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["preset=paper", f"task={task_id}", "model=hepi", *overrides])
-    cfg = OmegaConf.to_container(cfg, resolve=True)
-    cfg.pop("hydra", None)
-    return cfg
-
-
 def env_fps(task_id: str, backend: str, num_envs: int, steps: int, warp_device: str) -> float:
     task = hepi.make(task_id, num_envs=num_envs, seed=0, backend=backend, warp_device=warp_device)
     task.reset()
@@ -83,8 +72,9 @@ def env_fps(task_id: str, backend: str, num_envs: int, steps: int, warp_device: 
 
 def train_fps(task_id: str, backend: str, num_envs: int, device: torch.device, warp_device: str,
               iterations: int, epochs: int | None) -> dict[str, float]:
-    cfg = paper_config(task_id, [f"num_envs={num_envs}", f"device={device}", f"backend={backend}",
-                                 f"warp_device={warp_device}", "tensorboard=false", "eval.every=0"])
+    cfg = compose_config(["preset=paper", f"task={task_id}", "model=hepi", f"num_envs={num_envs}",
+                          f"device={device}", f"backend={backend}", f"warp_device={warp_device}",
+                          "tensorboard=false", "eval.every=0"])
     frames = num_envs * cfg["rollout_steps"]
     cfg["minibatch_size"] = min(cfg["minibatch_size"], frames)
     if epochs:

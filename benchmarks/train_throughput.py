@@ -20,22 +20,15 @@ import statistics
 import time
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
-
-from hepi.rl import train_cli
+from hepi.rl.train_cli import compose_config
 from hepi.rl.trainer import Trainer
 
 OUT_DIR = Path(__file__).parent / "results"
 
 
 def make_trainer(task: str, model: str, overrides: list[str]) -> Trainer:
-    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
-        preset = ["preset=cpu", f"task={task}", f"model={model}", "tensorboard=false"]
-        cfg = compose("config", overrides=[*preset, *overrides])
-    cfg = OmegaConf.to_container(cfg, resolve=True)
-    cfg.pop("hydra", None)
-    return Trainer(cfg, run_dir=None, progress=False)
+    preset = ["preset=cpu", f"task={task}", f"model={model}", "tensorboard=false"]
+    return Trainer(compose_config([*preset, *overrides]), run_dir=None, progress=False)
 
 
 def time_iteration(trainer: Trainer) -> dict[str, float]:

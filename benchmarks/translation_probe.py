@@ -26,17 +26,15 @@ import time
 from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
 
-from hepi.rl import train_cli
+from hepi.rl.train_cli import compose_config
 from hepi.rl.trainer import Trainer
 
 OUT = Path(__file__).parent / "results" / "translation_probe.json"
 
 
 def probe(task: str, overrides: list[str], iterations: int) -> list[dict[str, float]]:
-    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["preset=cpu", f"task={task}", "tensorboard=false", *overrides])
+    cfg = compose_config(["preset=cpu", f"task={task}", "tensorboard=false", *overrides])
     trainer = Trainer(cfg, run_dir=None, progress=False)
     ipos = trainer.spec.act_vec.index("pos")
     rows = []

@@ -168,7 +168,8 @@ class Trainer:
                     v[done] = 0.0
                 ep_return[done] = 0.0
         self.obs = obs
-        last_value = self._forward(self.normalizer(obs).to(self.device))[2]
+        with self._autocast():
+            last_value = self.critic(self.normalizer(obs).to(self.device)).float()
         batch = roll.finish(last_value, cfg["gamma"], cfg["lam"])
         batch.obs = batch.obs.to(self.device)
         stats = {"train/instabilities": float(instabilities)}
@@ -225,10 +226,13 @@ class Trainer:
     def _forward(self, obs: Graph) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Policy mean and std [B, *action_shape] and critic value [B], in float32; with ``autocast``
         the networks run under torch.autocast in bfloat16 (the objectives stay in float32/64)."""
-        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.cfg["autocast"]):
+        with self._autocast():
             mean, std = self.policy.mean_std(obs)
             value = self.critic(obs)
         return mean.float(), std.float(), value.float()
+
+    def _autocast(self) -> torch.autocast:
+        return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.cfg["autocast"])
 
     def _value_loss(self, values, old_values, returns):
         clip = self.cfg["value_clip"]

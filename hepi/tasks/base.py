@@ -11,8 +11,7 @@ Class attributes
     ``features``: "paper" | "assisted"; a task reads ``self.options[name]``, resolved and checked;
     an option may not take the name of a BatchedTask attribute), LENGTH_SCALE (m, the unit
     networks measure edge offsets in), SCENE_STATE (names of the per-env array attributes that
-    sample_scenes writes besides the physics state, e.g. the target), WARP_SIZES (MuJoCo Warp's
-    per-world contact and constraint buffers).
+    sample_scenes writes besides the physics state, e.g. the target).
 Hooks
     make_spec(**options) -> TaskSpec           (classmethod; no physics; dt = cls.env_dt())
     check_options(options) -> None              (raise ValueError on bad values)
@@ -82,7 +81,6 @@ class BatchedTask:
     OPTIONS: dict[str, Any] = {"features": "paper"}
     LENGTH_SCALE: float = 1.0  # m, the unit networks measure edge offsets in (TaskSpec.length_scale)
     SCENE_STATE: tuple[str, ...] = ()  # per-env array attributes sampled with the scene
-    WARP_SIZES: dict[str, int] | None = None  # MuJoCo Warp's per-world buffers (naconmax, njmax)
     # Set by __init__ (with the methods and constants above, names no option may take):
     options: Mapping[str, Any]  # the resolved options (read-only), checked against OPTIONS
     num_envs: int
@@ -127,8 +125,7 @@ class BatchedTask:
             raise RuntimeError(f"build_models returned {len(models)} models for {self.num_envs} envs")
         self.model = models[0]
         self.backend = backend
-        self.batch = make_batch(backend, models, nthread=nthread or os.cpu_count() or 1, device=warp_device,
-                                sizes=self.WARP_SIZES)
+        self.batch = make_batch(backend, models, nthread=nthread or os.cpu_count() or 1, device=warp_device)
         self.models = models
         self.qpos = self.batch.bind("qpos")
         self.qvel = self.batch.bind("qvel")
