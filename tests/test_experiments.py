@@ -169,3 +169,33 @@ def test_a_killed_sweep_resumes_from_each_runs_last_checkpoint(tmp_path, capsys)
     OmegaConf.save(saved, run_dir / "config.yaml")
     assert train_cli.main(argv) == 2
     assert "holds a run of another config (gamma differ)" in capsys.readouterr().err
+
+
+def test_a_sweep_jobs_budget_is_its_runs_so_a_rerun_adds_no_time(tmp_path, capsys):
+    """max_minutes of a sweep job counts every invocation of its run (``resume=`` counts one)."""
+    argv = ["-m", "experiment=main", "scale=smoke", f"runs_root={tmp_path}", "model=hepi", "seed=0",
+            "total_frames=2000", "max_minutes=0.001"]  # out of time after its first iteration
+    run_dir = tmp_path / "main-smoke" / "model=hepi,seed=0,task=rigid-sliding"
+    assert train_cli.main(argv) == 0
+    assert [r["frames"] for r in _log(run_dir)] == [200]
+    capsys.readouterr()
+    assert train_cli.main(argv) == 0  # the same sweep again: its budget is spent
+    assert "has spent its max_minutes=0.001" in capsys.readouterr().out
+    assert [r["frames"] for r in _log(run_dir)] == [200]
+    assert train_cli.main([*argv[:-1], "max_minutes=10"]) == 0  # a larger budget trains on
+    assert "budget: max_minutes=10 for the whole run (a sweep job's)" in capsys.readouterr().out
+    assert [r["frames"] for r in _log(run_dir)] == list(range(200, 2001, 200))
+
+
+def test_the_cpu_scale_gives_every_model_of_a_task_one_frame_budget():
+    """scale=cpu: total_frames per task, the same for every model, a whole number of iterations."""
+    frames = OmegaConf.load(train_cli.CONFIG_DIR / "scale" / "cpu.yaml").experiment.frames
+    assert sorted(frames) == sorted(train_cli._choices("task"))
+    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
+        for task in frames:
+            for model in ("hepi", "empn", "transformer"):
+                cfg = compose("config", overrides=["experiment=main", "scale=cpu", f"task={task}",
+                                                   f"model={model}"])
+                assert cfg.total_frames == frames[task] > 0
+                assert cfg.total_frames % (cfg.num_envs * cfg.rollout_steps) == 0, (task, model)
+                assert cfg.max_minutes  # the preset's wall-clock cap stays

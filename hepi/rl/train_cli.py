@@ -13,7 +13,8 @@ with Hydra's files (.hydra/) and this command's log (train_cli.log: the config, 
 directory and the result).
 
 A sweep job whose run directory already holds last.pt (an experiment's sweep directory is fixed)
-resumes from it: re-running an interrupted sweep continues every run instead of restarting it.
+resumes from it: re-running an interrupted sweep continues every run instead of restarting it,
+within the run's own max_minutes (summed over its invocations, unlike ``resume=``).
 Each job's exit code goes to <sweep dir>/jobs.jsonl, so the command's exit code covers jobs that
 ran in other processes (hydra/launcher=joblib, submitit_local, submitit_slurm).
 """
@@ -110,7 +111,8 @@ def _help_template() -> str:
         "",
         "wall-clock budget and resume:",
         "  max_minutes=N    stop after N minutes of training + evaluation (null: no budget); the",
-        "                   budget of this invocation: a resumed run gets all N minutes again",
+        "                   budget of this invocation: a resumed run gets all N minutes again (a",
+        "                   sweep job's budget is its run's: re-running a sweep adds no time)",
         "  resume=RUN_DIR   continue RUN_DIR exactly; only plain keys can change (total_frames=...,",
         "                   max_minutes=...)", "",
         "keys (hepi/rl/config.py: types, defaults and bounds):", config.help_text(), "",
@@ -138,10 +140,15 @@ def _resume_overrides(overrides: list[str]) -> dict:
 
 
 def _budget(trainer: Trainer) -> str:
-    """The line that tells a resumed run's budget: max_minutes counts this invocation only."""
+    """The line that tells a resumed run's budget: max_minutes counts this invocation only, or for a
+    sweep job (``budget_spent_s`` set) the whole run."""
     budget = trainer.cfg.get("max_minutes")
     if not budget:
         return f"budget: none (max_minutes=null): training to total_frames={trainer.cfg['total_frames']}"
+    if trainer.budget_spent_s:
+        left = budget - trainer.budget_spent_s / 60
+        return (f"budget: max_minutes={budget:g} for the whole run (a sweep job's): "
+                f"{trainer.budget_spent_s / 60:.1f} min spent, {max(left, 0):.1f} left")
     return (f"budget: max_minutes={budget:g} from now (each invocation has its own; the "
             f"{trainer.wall / 60:.1f} min of earlier ones do not count)")
 
@@ -182,6 +189,7 @@ def _resume_job(cfg: DictConfig, run_dir: Path, progress: bool) -> Trainer:
     overrides = {k: now[k] for k in {c.split(".")[0] for c in changed}}
     trainer = Trainer.from_checkpoint(run_dir / "last.pt", run_dir=run_dir, overrides=overrides,
                                       progress=progress)
+    trainer.budget_spent_s = trainer.wall  # a sweep's budget is the run's: a re-run does not add time
     _say(f"resuming {run_dir} at iteration {trainer.iteration} ({trainer.frames} frames, "
          f"{trainer.wall / 60:.1f} min of wall-clock so far)")
     _say(_budget(trainer))
@@ -194,6 +202,10 @@ def _nothing_to_train(trainer: Trainer) -> str | None:
     if trainer.frames >= cfg["total_frames"]:
         return (f"nothing to train: {trainer.run_dir} has reached total_frames={cfg['total_frames']}; "
                 f"pass a larger total_frames=... to train longer")
+    budget = cfg.get("max_minutes")
+    if budget and trainer.budget_spent_s / 60 >= budget:
+        return (f"nothing to train: {trainer.run_dir} has spent its max_minutes={budget:g} "
+                f"({trainer.budget_spent_s / 60:.1f} min); pass a larger max_minutes=... to train longer")
     return None
 
 

@@ -126,6 +126,9 @@ class Trainer:
         self.generator = torch.Generator().manual_seed(cfg["seed"])
         self.iteration, self.frames, self.elapsed, self.wall = 0, 0, 0.0, 0.0
         self.invocation_wall = 0.0  # s of training + evaluation in this invocation (the max_minutes budget)
+        # s charged to max_minutes before this invocation: 0 for `resume=` (each invocation has its
+        # own budget); a resumed sweep job sets the run's wall (its budget is the whole run's)
+        self.budget_spent_s = 0.0
         self.best_success, self.best_return = -math.inf, -math.inf
         self._eval_task = None
         self.obs: Graph = self.task.reset()
@@ -319,9 +322,9 @@ class Trainer:
                 "length_scale": spec.length_scale}
 
     def train(self) -> dict[str, float]:
-        """Train until ``total_frames``, or until this call's iterations have run ``max_minutes`` of
-        wall-clock (training + evaluation; a resumed run gets the whole budget again); returns the
-        last scalars.
+        """Train until ``total_frames``, or until ``max_minutes`` of wall-clock (training +
+        evaluation) are spent: this call's iterations plus ``budget_spent_s``; returns the last
+        scalars.
 
         A NaN loss stops the run (TrainingDiverged) and keeps the last good checkpoint; Ctrl-C
         writes the state after the last completed iteration to last.pt and re-raises.
@@ -373,9 +376,10 @@ class Trainer:
     def _finished(self, running_s: float = 0.0) -> bool:
         """True once total_frames are done or the budget max_minutes (if set) is spent: the
         wall-clock of this invocation's iterations (``invocation_wall``, plus ``running_s`` of the
-        one running), not that of earlier invocations. Each invocation trains one iteration at least."""
+        one running) and ``budget_spent_s``. Each invocation trains one iteration at least."""
         budget = self.cfg["max_minutes"]
-        out_of_time = bool(budget) and (self.invocation_wall + running_s) / 60 >= budget
+        spent = self.budget_spent_s + self.invocation_wall + running_s
+        out_of_time = bool(budget) and spent / 60 >= budget
         return self.frames >= self.cfg["total_frames"] or out_of_time
 
     def _iteration(self) -> dict[str, float]:
