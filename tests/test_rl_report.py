@@ -62,10 +62,28 @@ def test_report_tables_figures_and_index(tmp_path):
     table = (out / "final.md").read_text()
     assert "| rigid-sliding | hepi + trpl | 5 |" in table and "last training evaluation in log.jsonl" in table
     rows = (out / "final.csv").read_text().splitlines()
-    assert rows[0] == "task,method,seeds,return,return_low,return_high,success,success_low,success_high,from"
+    assert rows[0] == ("task,method,seeds,unfinished,frames,return,return_low,return_high,success,success_low,"
+                       "success_high,from")
     index = (out / "index.md").read_text()
     assert "(final.md)" in index and "(final.csv)" in index and "![final-return](final-return.png)" in index
     assert "Final scores from: last training evaluation in log.jsonl" in index
+    assert "have not finished" not in index and cell["frames"] == 2000 and cell["unfinished"] == 0
+
+
+def test_a_run_still_training_is_counted_and_named(tmp_path):
+    """A run whose log stops before total_frames, with max_minutes unspent, is unfinished."""
+    for seed, total in enumerate((2000, 2000, 8000)):  # the third has trained 2000 of 8000 frames
+        run = _fake_run(tmp_path, "rigid-sliding", "hepi", seed, [(-5.0, 0.0), (-3.0, 0.5)])
+        cfg = OmegaConf.load(run / "config.yaml")
+        cfg.total_frames, cfg.max_minutes = total, 60
+        OmegaConf.save(cfg, run / "config.yaml")
+    out = tmp_path / "report"
+    assert report.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
+    (cell,) = json.loads((out / "summary.json").read_text())["cells"]
+    assert (cell["seeds"], cell["unfinished"], cell["frames"]) == (3, 1, 2000)
+    assert "| rigid-sliding | hepi + trpl | 3 | 1 | 2000 |" in (out / "final.md").read_text()
+    index = (out / "index.md").read_text()
+    assert "**1 run has not finished training**" in index and ": 2000 of 8000 frames" in index
 
 
 def test_final_scores_from_eval_json_say_so(tmp_path):

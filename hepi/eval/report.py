@@ -9,7 +9,8 @@ their task (shapes, features, ...), model or algorithm is refused, and so is one
 scores come from different evaluations (each number says which evaluation it comes from) or that
 holds a seed twice.
 
-Writes into ``--out``: final.{md,csv} (IQM and 95% stratified-bootstrap CIs per cell),
+Writes into ``--out``: final.{md,csv} (IQM and 95% stratified-bootstrap CIs per cell, the runs'
+median frames and how many have not finished training),
 overall.{md,csv} (per method over tasks), final-{return,success}.{png,pdf} (bars),
 curves-<task>-{return,success}.{png,pdf} (IQM learning curves with 95% bands), and where the runs
 have such evaluations generalization.{md,csv,png} (unseen shapes) and robustness.{md,csv} with
@@ -74,7 +75,8 @@ def load_run(run_dir: Path, final: str = "eval.json") -> dict | None:
     it has one, else - or with ``final="log"`` - its last training evaluation) and every evaluation
     file; None if the run has no evaluation at all."""
     cfg = OmegaConf.load(run_dir / "config.yaml")
-    records = [r for r in read_log(run_dir) if r.get("eval/return_mean") is not None]
+    log = read_log(run_dir)
+    records = [r for r in log if r.get("eval/return_mean") is not None]
     evals = {p.name: json.loads(p.read_text()) for p in sorted(run_dir.glob("eval*.json"))}
     if not records and final not in evals:
         return None
@@ -103,7 +105,20 @@ def load_run(run_dir: Path, final: str = "eval.json") -> dict | None:
             "algo_cfg": _plain(cfg.algo),
             "experiment": OmegaConf.select(cfg, "experiment.name", default=None),
             "curve": curve, "minutes": np.array([r.get("time/wall_s", np.nan) / 60 for r in records]),
-            "final": scores, "source": source, "evals": evals}
+            "final": scores, "source": source, "evals": evals, **_progress(cfg, log)}
+
+
+def _progress(cfg, log: list[dict]) -> dict:
+    """The frames a run has trained, and whether its training ended: total_frames reached or its
+    max_minutes spent (unknown budgets count as ended); an unfinished run is still training or was
+    cut off, and its scores are not final."""
+    last = log[-1] if log else {}
+    frames = int(last.get("frames", 0))
+    total = OmegaConf.select(cfg, "total_frames", default=None)
+    budget = OmegaConf.select(cfg, "max_minutes", default=None)
+    spent = last.get("time/wall_s", 0.0) / 60
+    ended = total is None or frames >= total or bool(budget and spent >= budget)
+    return {"frames": frames, "total_frames": total, "unfinished": not ended}
 
 
 def label(run_or_cell: dict) -> str:
@@ -154,7 +169,9 @@ def summarize(cells: dict[tuple, list[dict]], reps: int = 2000) -> dict:
     per_cell = []
     for (task, _, _, _), rs in cells.items():
         entry = {"task": task, "method": label(rs[0]), "model": rs[0]["model"], "algo": rs[0]["algo"],
-                 "variant": dict(rs[0]["variant"]), "seeds": len(rs), "source": rs[0]["source"]}
+                 "variant": dict(rs[0]["variant"]), "seeds": len(rs), "source": rs[0]["source"],
+                 "frames": int(np.median([r["frames"] for r in rs])),
+                 "unfinished": sum(r["unfinished"] for r in rs)}
         entry.update({m: _ci([r["final"][m] for r in rs], reps) for m in METRICS})
         per_cell.append(entry)
     methods: dict[str, dict[str, list]] = defaultdict(dict)
@@ -365,7 +382,13 @@ def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: 
              + (f" (experiments: {', '.join(experiments)})" if experiments else "")
              + (f"; {skipped} runs without any evaluation left out" if skipped else "") + ".",
              "IQM over seeds with 95% stratified-bootstrap confidence intervals. Final scores from: "
-             + "; ".join(sources) + " (per cell: final.md, column `from`).", ""]
+             + "; ".join(sources) + " (per cell: final.md, column `from`; `frames`: the median run's).", ""]
+    unfinished = [r for r in runs if r["unfinished"]]
+    if unfinished:
+        n = len(unfinished)
+        lines += [f"**{n} run{' has' if n == 1 else 's have'} not finished training** (scores not final; "
+                  "final.md, column `unfinished`):", ""]
+        lines += [f"- {r['dir']}: {r['frames']} of {r['total_frames']} frames" for r in unfinished] + [""]
     captions = {"final": "final scores per task and method", "overall": "per method over its tasks",
                 "generalization": "trained shapes against unseen shapes",
                 "robustness": "return under position x velocity noise, per resolution"}
@@ -404,9 +427,10 @@ def main(argv: list[str] | None = None) -> int:
         cells = cells_of(runs)
         args.out.mkdir(parents=True, exist_ok=True)
         summary = summarize(cells, reps=args.reps)
-        files = write_table(args.out, "final", ["task", "method", "seeds", "return", "success", "from"],
-                            [[c["task"], c["method"], c["seeds"], c["return"], c["success"], c["source"]]
-                             for c in summary["cells"]])
+        files = write_table(args.out, "final", ["task", "method", "seeds", "unfinished", "frames", "return",
+                                                "success", "from"],
+                            [[c["task"], c["method"], c["seeds"], c["unfinished"], c["frames"], c["return"],
+                              c["success"], c["source"]] for c in summary["cells"]])
         files += write_table(args.out, "overall", ["method", "tasks", "seeds/task", "return", "success"],
                              [[o["method"], len(o["tasks"]), o["seeds_per_task"], o["return"], o["success"]]
                               for o in summary["overall"]])
