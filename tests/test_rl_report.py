@@ -62,8 +62,8 @@ def test_report_tables_figures_and_index(tmp_path):
     table = (out / "final.md").read_text()
     assert "| rigid-sliding | hepi + trpl | 5 |" in table and "last training evaluation in log.jsonl" in table
     rows = (out / "final.csv").read_text().splitlines()
-    assert rows[0] == ("task,method,seeds,unfinished,frames,return,return_low,return_high,success,success_low,"
-                       "success_high,from")
+    assert rows[0] == ("task,method,seeds,unfinished,frames,return,return_low,return_high,success,"
+                       "success_low,success_high,from")
     index = (out / "index.md").read_text()
     assert "(final.md)" in index and "(final.csv)" in index and "![final-return](final-return.png)" in index
     assert "Final scores from: last training evaluation in log.jsonl" in index
