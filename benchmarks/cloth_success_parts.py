@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import hepi
-from hepi.rl.checkpoint import load_policy
+from hepi.eval.evaluate import open_run, parse_options
 from hepi.rl.config import EvalConfig
 from hepi.rl.episodes import run_episodes
 from hepi.tasks.cloth_hanging import SUCCESS_ALIGN, SUCCESS_DIST
@@ -36,11 +36,15 @@ def main() -> None:
                         help="task option KEY=VALUE (e.g. hole_set=test)")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
-    run = load_policy(args.run)
-    run.use_threads()
+    run = open_run("cloth_success_parts", args.run, "best")  # the run's threads applied
+    if run is None:
+        raise SystemExit(2)
     if run.task_id != "cloth-hanging":
         parser.error(f"{args.run} is a run of {run.task_id}, not cloth-hanging")
-    options = {**run.task_options, **dict(o.split("=", 1) for o in args.option)}
+    try:
+        options = {**run.task_options, **parse_options(args.option)}
+    except ValueError as exc:
+        parser.error(str(exc))
     task = hepi.make("cloth-hanging", args.num_envs, seed=args.seed, nthread=1, **options)
     last: dict[str, np.ndarray] = {}
     judge = task.success

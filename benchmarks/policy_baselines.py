@@ -53,9 +53,9 @@ def chord_reference() -> dict[str, float]:
     thresholds (offsets from the chord's mid-point; the same for every target yaw)."""
     w = w_target(rope_shaping.N_VERTICES, rope_shaping.LENGTH)  # [N, 2] (m)
     t = np.linspace(0.0, 1.0, len(w))[:, None]
-    chord = w[0] + t * (w[-1] - w[0])  # [N, 2]: the chord's end points are the W's, so one mid-point
+    chord = w[0] + t * (w[-1] - w[0])  # [N, 2]: the straight rope between the W's end points
     shape = ((rope_shaping.shape_descriptor(chord[None]) - rope_shaping.shape_descriptor(w[None])) ** 2).sum()
-    rms = np.sqrt(((chord - w) ** 2).sum(-1).mean())
+    rms = rope_shaping.offset_rms(chord[None], w[None])[0]
     return {"final_shape": float(shape), "final_rms": float(rms), "success_rms": rope_shaping.SUCCESS_RMS}
 
 

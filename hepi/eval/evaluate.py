@@ -67,12 +67,10 @@ def main(argv: list[str] | None = None) -> int:
         noise = parse_noise(args.noise)
     except ValueError as exc:
         parser.error(str(exc))
-    overrides = {}
-    for item in args.option:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            parser.error(f"--option expects KEY=VALUE, got {item!r}")
-        overrides[key] = yaml.safe_load(value)
+    try:
+        overrides = parse_options(args.option)
+    except ValueError as exc:
+        parser.error(str(exc))
     try:
         result = evaluate(run, overrides, noise, args.num_envs, args.seed)
     except ValueError as exc:
@@ -81,6 +79,17 @@ def main(argv: list[str] | None = None) -> int:
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
     return 0
+
+
+def parse_options(items: list[str]) -> dict[str, Any]:
+    """``--option KEY=VALUE`` items -> task options (each VALUE read as YAML: shapes=[star,heart])."""
+    options = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--option expects KEY=VALUE, got {item!r}")
+        options[key] = yaml.safe_load(value)
+    return options
 
 
 def _listed(options: dict[str, Any]) -> dict[str, Any]:

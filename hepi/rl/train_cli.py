@@ -49,16 +49,6 @@ def _config_dir() -> Path:
 
 CONFIG_DIR = _config_dir()
 
-
-def compose_config(overrides: list[str]) -> dict[str, Any]:
-    """``hepi train <overrides>``'s configuration as a plain dict (no run), for scripts and benchmarks."""
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=overrides)
-    cfg = OmegaConf.to_container(cfg, resolve=True)
-    cfg.pop("hydra", None)
-    return cfg
 config.register()  # the schema configs/config.yaml starts from
 GROUPS = ("task", "model", "algo", "preset")  # the config groups a user picks; the others are internal
 HYDRA_FILES = {".hydra", "train_cli.log"}  # what Hydra writes into a run directory before the run starts
@@ -83,6 +73,17 @@ _JOB_LOGGING = {
     "root": {"level": "INFO", "handlers": ["file"]},
     "disable_existing_loggers": False,
 }
+
+
+def compose_config(overrides: list[str]) -> dict[str, Any]:
+    """``hepi train <overrides>``'s configuration as a plain dict (no run), for scripts and benchmarks."""
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    cfg = OmegaConf.to_container(cfg, resolve=True)
+    cfg.pop("hydra", None)
+    return cfg
 
 
 def _run_dir(resume, root, task, model, algo, seed) -> str:

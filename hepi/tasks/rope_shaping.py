@@ -45,6 +45,14 @@ def shape_descriptor(points: np.ndarray) -> np.ndarray:
     return np.concatenate([theta, theta_g, offsets.reshape(len(points), -1), dist], axis=1)
 
 
+def offset_rms(points: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """[B] RMS (m) over the nodes of the polylines' [B, N, 2] offsets from their chords' mid-points
+    against the target's [B, N, 2]: what success thresholds (shape and orientation, translation free)."""
+    off = points - 0.5 * (points[:, :1] + points[:, -1:])
+    tgt = target - 0.5 * (target[:, :1] + target[:, -1:])
+    return np.sqrt(((off - tgt) ** 2).sum(-1).mean(axis=1))
+
+
 def target_xml(w: np.ndarray) -> str:
     """A visual-only mocap body drawing the W polyline [N, 2] with capsules."""
     caps = "".join(
@@ -105,7 +113,4 @@ class RopeShaping(RopeTask):
         return {"shape": self.shape_error(), "action_rate": self.action_rate(action, prev_action)}
 
     def success(self) -> np.ndarray:
-        pos = self.rope_positions()
-        off = pos - 0.5 * (pos[:, :1] + pos[:, -1:])
-        tgt = self._target - 0.5 * (self._target[:, :1] + self._target[:, -1:])
-        return np.sqrt(((off - tgt) ** 2).sum(-1).mean(axis=1)) < SUCCESS_RMS
+        return offset_rms(self.rope_positions(), self._target) < SUCCESS_RMS
