@@ -168,6 +168,26 @@ def test_generalization_table_and_robustness_heat_map(tmp_path):
     assert "(robustness.md)" in (out / "index.md").read_text()
 
 
+def test_generalization_of_a_sweep_in_progress_leaves_its_training_runs_out(tmp_path, capsys):
+    """A run still training has no after-training evaluations yet: with ``--final log`` the report
+    covers the finished runs' unseen shapes; a finished run without them is an error."""
+    gen = {"name": "generalization", "cell": ["task.options.shapes"]}
+    runs = [_fake_run(tmp_path, "rigid-sliding", "hepi", seed, [(-3.0, 0.2)], {"shapes": ["plus"]}, gen)
+            for seed in range(3)]
+    for run in runs[:2]:
+        _fake_eval(run, {"shapes": ["star"]}, -4.0)
+    cfg = OmegaConf.load(runs[2] / "config.yaml")
+    cfg.total_frames, cfg.max_minutes = 8000, 60  # 1000 of 8000 frames: still training
+    OmegaConf.save(cfg, runs[2] / "config.yaml")
+    out = tmp_path / "report"
+    assert report.main([str(tmp_path), "--out", str(out), "--reps", "100", "--final", "log"]) == 0
+    assert "| rigid-sliding | hepi + trpl | [plus] | 2 |" in (out / "generalization.md").read_text()
+    cfg.total_frames = 1000  # now it has finished, and was never evaluated on unseen shapes
+    OmegaConf.save(cfg, runs[2] / "config.yaml")
+    assert report.main([str(tmp_path), "--out", str(out), "--reps", "100", "--final", "log"]) == 2
+    assert "1 of 3 finished runs have no evaluation on unseen shapes" in capsys.readouterr().err
+
+
 def test_iqm_and_ci_by_hand():
     assert iqm(np.arange(1.0, 9.0)) == 4.5  # 8 scores: the middle four, 3..6
     assert iqm(np.arange(10.0)) == np.mean(np.arange(2.0, 8.0))  # 10 scores: cut int(2.5) = 2 each side

@@ -155,8 +155,8 @@ def cells_of(runs: list[dict]) -> dict[tuple, list[dict]]:
             if r["source"].split(" (")[0] != first["source"].split(" (")[0]:
                 raise ReportError(
                     f"cell {key[0]} / {label(first)} mixes final evaluations: {first['source']} in "
-                    f"{first['dir']}, {r['source']} in {r['dir']}; evaluate every run alike (hepi eval) "
-                    f"or report them apart")
+                    f"{first['dir']}, {r['source']} in {r['dir']}; evaluate every run alike (hepi eval), "
+                    f"report them apart, or pass --final log (every run's last training evaluation)")
     return dict(sorted(cells.items()))
 
 
@@ -290,16 +290,19 @@ def _unseen(run: dict) -> dict | None:
 
 def generalization(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Path]:
     """Per cell: the final scores on the trained shapes beside the IQM on the unseen shapes; a table
-    and bars of the unseen scores per task (none if no run has such an evaluation)."""
+    and bars of the unseen scores per task (none if no run has such an evaluation). Unfinished runs
+    without the evaluation (a sweep still training) are left out; a finished one is an error."""
     rows, entries = [], []
-    for (task, _, _, _), rs in cells.items():
+    for (task, _, _, _), all_runs in cells.items():
+        # an unfinished run has not had its after-training evaluations yet: left out of this table
+        rs = [r for r in all_runs if _unseen(r) is not None or not r["unfinished"]]
         unseen = [e for e in map(_unseen, rs) if e is not None]
         if not unseen:
             continue
         if len(unseen) < len(rs):
-            raise ReportError(f"cell {task} / {label(rs[0])}: {len(rs) - len(unseen)} of {len(rs)} runs "
-                              f"have no evaluation on unseen shapes; evaluate every run alike or report "
-                              f"them apart")
+            raise ReportError(f"cell {task} / {label(rs[0])}: {len(rs) - len(unseen)} of {len(rs)} finished "
+                              f"runs have no evaluation on unseen shapes; evaluate every run alike or "
+                              f"report them apart")
         trained = _text(rs[0]["options"].get("shapes"))
         scores = {m: _ci([e[k] for e in unseen], reps) for m, k in METRICS.items()}
         rows.append([task, label(rs[0]), trained, len(rs), _ci([r["final"]["return"] for r in rs], reps),
