@@ -84,6 +84,9 @@ def test_a_run_still_training_is_counted_and_named(tmp_path):
     assert "| rigid-sliding | hepi + trpl | 3 | 1 | 2000 |" in (out / "final.md").read_text()
     index = (out / "index.md").read_text()
     assert "**1 run has not finished training**" in index and ": 2000 of 8000 frames" in index
+    runs = sorted(p for p in tmp_path.iterdir() if p.name.startswith("rigid"))
+    assert report.main([*map(str, runs), str(runs[0]), "--out", str(out), "--reps", "100"]) == 0
+    assert f"3 runs from 4 paths under {tmp_path.resolve()}" in (out / "index.md").read_text()
 
 
 def test_final_scores_from_eval_json_say_so(tmp_path):

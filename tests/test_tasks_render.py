@@ -30,3 +30,12 @@ def test_scripted_policy_covers_deformable_tasks():
     action = make_policy(task, "scripted")(obs)
     assert action.shape == (2, *task.action_shape) and action.abs().sum() > 0
     assert task.RENDER_CAMERA is not None  # the rope needs a wider camera than the 2D default
+
+
+def test_render_without_a_scripted_controller_says_which_tasks_have_one(tmp_path, capsys):
+    out = tmp_path / "r.mp4"
+    assert main(["--task", "rope-shaping", "--policy", "scripted", "--out", str(out), "--num-envs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no scripted controller for rope-shaping" in err
+    assert "cloth-hanging" in err and "rigid-sliding" in err and "--policy random" in err
+    assert not out.exists()

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -117,12 +118,15 @@ def render_rollout(
 def make_policy(task, name: str, seed: int = 0) -> Callable[[object], torch.Tensor]:
     """A "random" (uniform in [-1, 1]) or "scripted" (true-state controller) policy."""
     if name == "scripted":
-        from hepi.tasks.scripted import scripted_policy
+        from hepi.tasks.scripted import POLICIES as RIGID
         from hepi.tasks.scripted_deformable import CONTROLLERS
 
         if task.NAME in CONTROLLERS:  # deformable controllers read the task's state directly
             return lambda obs: CONTROLLERS[task.NAME](task)
-        return scripted_policy(task)
+        if task.NAME not in RIGID:
+            raise ValueError(f"no scripted controller for {task.NAME}; tasks with one: "
+                             f"{', '.join(sorted({*RIGID, *CONTROLLERS}))} (or --policy random)")
+        return RIGID[task.NAME](task)
     if name == "random":
         g = torch.Generator().manual_seed(seed)
         return lambda obs: torch.rand(task.num_envs, *task.action_shape, generator=g) * 2 - 1
@@ -157,7 +161,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("give --task (with --policy random|scripted) or --run <run dir>")
     else:
         task = hepi.make(args.task, num_envs=args.num_envs, seed=args.seed)
-        policy = make_policy(task, args.policy, args.seed)
+        try:
+            policy = make_policy(task, args.policy, args.seed)
+        except ValueError as err:
+            print(f"hepi render: {err}", file=sys.stderr)
+            return 2
     frames = render_rollout(task, policy, args.episodes, args.num_envs, args.width, args.height,
                             progress=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)

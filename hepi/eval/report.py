@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -377,11 +378,18 @@ def robustness(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Pat
     return write_table(out, "robustness", header, rows) + written
 
 
+def _sources(paths: list[Path]) -> str:
+    """The report's inputs in a line: up to three paths, else their common folder and a count."""
+    if len(paths) <= 3:
+        return ", ".join(map(str, paths))
+    return f"{len(paths)} paths under {os.path.commonpath([p.resolve() for p in paths])}"
+
+
 def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: list[Path],
            summary: dict) -> Path:
     sources = sorted({c["source"].split(" (")[0] for c in summary["cells"]})
     experiments = sorted({r["experiment"] for r in runs if r["experiment"]})
-    lines = ["# Report", "", f"{len(runs)} runs from {', '.join(map(str, paths))}"
+    lines = ["# Report", "", f"{len(runs)} runs from {_sources(paths)}"
              + (f" (experiments: {', '.join(experiments)})" if experiments else "")
              + (f"; {skipped} runs without any evaluation left out" if skipped else "") + ".",
              "IQM over seeds with 95% stratified-bootstrap confidence intervals. Final scores from: "
