@@ -2,12 +2,15 @@
 
     python scripts/learning_summary.py RUN_DIR... [--eval eval-200.json] [--target 0.8] \
         [--out benchmarks/results/learning.json [--append]]
+    python scripts/learning_summary.py --table [--out benchmarks/results/learning.json]   # every row
 
 Per run: task, model, algo, seed, the task options that define the benchmark (features, yaw rule,
 shapes), the budget, frames and frames/s, the first evaluation at or above ``--target`` success
 (frames, wall-clock minutes), the best and last evaluation success, and the final ``hepi eval``
-(``--eval``, a file in the run directory) when there is one. Prints a Markdown table. ``--append``
-keeps the rows already in ``--out`` (runs summarized again replace their old row).
+(``--eval``, a file in the run directory) when there is one, and the ``hepi train`` command (the
+run's Hydra overrides, without the machine's ``runs_root``). Prints a Markdown table. ``--append``
+keeps the rows already in ``--out`` (runs summarized again replace their old row); ``--table``
+prints the table of every row in ``--out``.
 """
 
 from __future__ import annotations
@@ -16,10 +19,22 @@ import argparse
 import json
 from pathlib import Path
 
+import yaml
 from omegaconf import OmegaConf
 
 from hepi.rl.logger import read_log
 from hepi.tasks.registry import task_class
+
+DEFAULT_OUT = Path(__file__).parents[1] / "benchmarks" / "results" / "learning.json"
+
+
+def command(run_dir: Path) -> str | None:
+    """``hepi train`` with the run's overrides (Hydra's record), without ``runs_root``; None if absent."""
+    record = run_dir / ".hydra" / "overrides.yaml"
+    if not record.is_file():
+        return None
+    overrides = [o for o in yaml.safe_load(record.read_text()) if not o.startswith("runs_root=")]
+    return " ".join(["hepi train", *overrides])
 
 
 def summarize(run_dir: Path, eval_name: str, target: float) -> dict:
@@ -48,6 +63,7 @@ def summarize(run_dir: Path, eval_name: str, target: float) -> dict:
         "eval_best_success": max(r["eval/success_rate"] for r in evals) if evals else None,
         "eval_last_success": evals[-1]["eval/success_rate"] if evals else None,
         "eval_points": len(evals),
+        "command": command(run_dir),
     }
     if final.is_file():
         e = json.loads(final.read_text())
@@ -58,30 +74,37 @@ def summarize(run_dir: Path, eval_name: str, target: float) -> dict:
 
 
 def markdown(rows: list[dict]) -> str:
-    lines = ["| run | features | yaw rule | shapes | budget (min) | frames | frames/s | first eval >= target "
-             "(frames, min) | final eval: success / return |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| task | model | features | shapes | budget (min) | frames | frames/s | first eval >= target "
+             "(frames, min) | `hepi eval` best.pt: success / return | command |", "|---|" * 1 + "---|" * 9]
     for r in rows:
         o, f = r["options"], r.get("final_eval")
         first = r["first_at_target"]
         final = "-" if f is None else (f"{f['success_rate']:.3f} / {f['return_mean']:.3f} "
                                        f"({f['num_episodes']} scenes)")
+        reached = "none" if first is None else f"{first['frames']:,}, {first['minutes']:.1f}"
         lines.append(
-            f"| {r['task']} {r['model']} + {r['algo']} seed {r['seed']} | {o.get('features')} | "
-            f"{o.get('yaw_rule', '-')} | {len(o.get('shapes') or []) or '-'} | {r['max_minutes']} | "
-            f"{r['frames']:,} | {r['fps']:.0f} | "
-            + ("none" if first is None else f"{first['frames']:,}, {first['minutes']:.1f}") + " | "
-            + f"{final} |")
+            f"| {r['task']} | {r['model']} + {r['algo']} seed {r['seed']} | {o.get('features')} | "
+            f"{len(o.get('shapes') or []) or '-'} | {r['max_minutes']:g} | {r['frames']:,} | "
+            f"{r['fps']:.0f} | "
+            f"{r['target']:g}: {reached} | {final} | `{r.get('command') or '-'}` |")
     return "\n".join(lines)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("runs", nargs="*", type=Path)
     parser.add_argument("--eval", default="eval-200.json", help="the final evaluation's file in each run")
     parser.add_argument("--target", type=float, default=0.8)
-    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--out", type=Path, default=None,
+                        help=f"JSON of the rows (--table: {DEFAULT_OUT.name} by default)")
     parser.add_argument("--append", action="store_true", help="keep the rows already in --out")
+    parser.add_argument("--table", action="store_true", help="print the table of every row in --out")
     args = parser.parse_args()
+    if args.table:
+        print(markdown(json.loads((args.out or DEFAULT_OUT).read_text())))
+        return
+    if not args.runs:
+        parser.error("give run directories, or --table")
     rows = [summarize(d, args.eval, args.target) for d in args.runs]
     print(markdown(rows))
     if args.out:
