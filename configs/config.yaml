@@ -28,4 +28,4 @@ hydra:
       override_dirname:  # an experiment's run directories: its swept values, not how or where it runs
         exclude_keys: [experiment, scale, ablation, runs_root, device, threads, shards, keep_freed_memory,
                        tensorboard, max_minutes, total_frames]
-  output_subdir: .hydra
+  output_subdir: ${hepi_hydra_subdir:${resume}}  # .hydra; a resume= invocation: .hydra/resume-<time>

@@ -8,9 +8,9 @@ Per run: task, model, algo, seed, the task options that define the benchmark (fe
 shapes), the budget, frames and frames/s, the first evaluation at or above ``--target`` success
 (frames, wall-clock minutes), the best and last evaluation success, and the final ``hepi eval``
 (``--eval``, a file in the run directory) when there is one, and the ``hepi train`` command (the
-run's Hydra overrides, without the machine's ``runs_root``). Prints a Markdown table. ``--append``
-keeps the rows already in ``--out`` (runs summarized again replace their old row); ``--table``
-prints the table of every row in ``--out``.
+run's first Hydra record, without the machine's ``runs_root``) with each ``resume=`` that continued
+it. Prints a Markdown table. ``--append`` keeps the rows already in ``--out`` (runs summarized again
+replace their old row); ``--table`` prints the table of every row in ``--out``.
 """
 
 from __future__ import annotations
@@ -28,13 +28,22 @@ from hepi.tasks.registry import task_class
 DEFAULT_OUT = Path(__file__).parents[1] / "benchmarks" / "results" / "learning.json"
 
 
-def command(run_dir: Path) -> str | None:
-    """``hepi train`` with the run's overrides (Hydra's record), without ``runs_root``; None if absent."""
-    record = run_dir / ".hydra" / "overrides.yaml"
-    if not record.is_file():
-        return None
-    overrides = [o for o in yaml.safe_load(record.read_text()) if not o.startswith("runs_root=")]
+def _overrides(record: Path, run_dir: Path) -> str:
+    """``hepi train`` with the overrides of one Hydra record, without ``runs_root`` (the run: RUN)."""
+    overrides = [o.replace(str(run_dir), "RUN").replace("RUN/", "RUN")
+                 for o in yaml.safe_load(record.read_text()) if not o.startswith("runs_root=")]
     return " ".join(["hepi train", *overrides])
+
+
+def command(run_dir: Path) -> str | None:
+    """How the run was started (Hydra's first record, .hydra/overrides.yaml); None if absent."""
+    record = run_dir / ".hydra" / "overrides.yaml"
+    return _overrides(record, run_dir) if record.is_file() else None
+
+
+def resumes(run_dir: Path) -> list[str]:
+    """The ``hepi train resume=RUN ...`` invocations that continued the run, in order."""
+    return [_overrides(r, run_dir) for r in sorted((run_dir / ".hydra").glob("resume-*/overrides.yaml"))]
 
 
 def summarize(run_dir: Path, eval_name: str, target: float) -> dict:
@@ -64,6 +73,7 @@ def summarize(run_dir: Path, eval_name: str, target: float) -> dict:
         "eval_last_success": evals[-1]["eval/success_rate"] if evals else None,
         "eval_points": len(evals),
         "command": command(run_dir),
+        "resumes": resumes(run_dir),
     }
     if final.is_file():
         e = json.loads(final.read_text())
@@ -82,11 +92,12 @@ def markdown(rows: list[dict]) -> str:
         final = "-" if f is None else (f"{f['success_rate']:.3f} / {f['return_mean']:.3f} "
                                        f"({f['num_episodes']} scenes)")
         reached = "none" if first is None else f"{first['frames']:,}, {first['minutes']:.1f}"
+        how = f"`{r.get('command') or '-'}`" + "".join(f", then `{c}`" for c in r.get("resumes") or [])
         lines.append(
             f"| {r['task']} | {r['model']} + {r['algo']} seed {r['seed']} | {o.get('features')} | "
             f"{len(o.get('shapes') or []) or '-'} | {r['max_minutes']:g} | {r['frames']:,} | "
             f"{r['fps']:.0f} | "
-            f"{r['target']:g}: {reached} | {final} | `{r.get('command') or '-'}` |")
+            f"{r['target']:g}: {reached} | {final} | {how} |")
     return "\n".join(lines)
 
 

@@ -122,6 +122,11 @@ def test_resume_gets_a_fresh_budget_of_max_minutes(trained, tmp_path, capsys):
     assert train_cli.main([f"resume={run_dir}", "total_frames=1000", "max_minutes=0.002"]) == 0
     assert "budget: max_minutes=0.002 from now" in capsys.readouterr().out
     assert [r["frames"] for r in read_log(run_dir)] == [200, 400, 600]
+    # Hydra's record of how the run was started stays; each resume has its own beside it
+    first = (run_dir / ".hydra" / "overrides.yaml").read_text()
+    assert "model=gnn" in first and "resume=" not in first
+    (resumed,) = (run_dir / ".hydra").glob("resume-*/overrides.yaml")
+    assert f"resume={run_dir}" in resumed.read_text() and "max_minutes=0.002" in resumed.read_text()
 
 
 def test_resume_rejects_a_bad_max_minutes_in_one_line(trained, tmp_path, capsys):

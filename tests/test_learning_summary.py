@@ -28,6 +28,9 @@ def _run(root: Path) -> Path:
     (run / "task.json").write_text(json.dumps({"options": {"features": "paper", "shapes": ["plus"]}}))
     (run / ".hydra" / "overrides.yaml").write_text(
         "- preset=cpu\n- task=rigid-sliding\n- seed=0\n- runs_root=/somewhere/runs\n")
+    (run / ".hydra" / "resume-20261218-110000").mkdir()  # a later hepi train resume=RUN max_minutes=30
+    (run / ".hydra" / "resume-20261218-110000" / "overrides.yaml").write_text(
+        f"- resume={run}/\n- max_minutes=30\n")
     log = Logger(run, tensorboard=False)
     for i, succ in enumerate((0.1, 0.5, 0.9, 0.7)):  # reaches 0.8 at the third evaluation
         log.log(1000 * (i + 1), {"eval/success_rate": succ, "time/wall_s": 60.0 * (i + 1),
@@ -43,6 +46,7 @@ def test_a_run_is_summarized_with_its_command_and_the_table_prints_every_row(tmp
     ls = _script()
     row = ls.summarize(_run(tmp_path), "eval-200.json", 0.8)
     assert row["command"] == "hepi train preset=cpu task=rigid-sliding seed=0"  # no machine's runs_root
+    assert row["resumes"] == ["hepi train resume=RUN max_minutes=30"]
     assert row["first_at_target"] == {"frames": 3000, "minutes": 3.0}
     assert (row["eval_best_success"], row["eval_last_success"], row["fps"]) == (0.9, 0.7, 4000 / 200)
     assert row["final_eval"]["success_rate"] == 0.95
@@ -53,3 +57,4 @@ def test_a_run_is_summarized_with_its_command_and_the_table_prints_every_row(tmp
     table = capsys.readouterr().out.splitlines()
     assert len(table) == 3 and table[2].startswith("| rigid-sliding | hepi + trpl seed 0 | ")
     assert "| 1 | 60 | 4,000 | 20 | 0.8: 3,000, 3.0 | 0.950 / -0.700 (200 scenes) |" in table[2]
+    assert table[2].endswith("seed=0`, then `hepi train resume=RUN max_minutes=30` |")

@@ -92,8 +92,15 @@ def _run_dir(resume, root, task, model, algo, seed) -> str:
     return f"{root}/{task}-{model}-{algo}-{seed}-{_STAMP}"
 
 
+def _hydra_subdir(resume) -> str:
+    """Where Hydra records an invocation in its run directory: ``.hydra``, and for ``resume=`` its own
+    ``.hydra/resume-<time>`` (the run's first record, how it was started, stays)."""
+    return ".hydra" if resume in (None, "None", "null", "") else f".hydra/resume-{_STAMP}"
+
+
 if not OmegaConf.has_resolver("hepi_run_dir"):
     OmegaConf.register_new_resolver("hepi_run_dir", _run_dir)
+    OmegaConf.register_new_resolver("hepi_hydra_subdir", _hydra_subdir)
 
 
 def _help_template() -> str:
