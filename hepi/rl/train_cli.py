@@ -86,16 +86,19 @@ def compose_config(overrides: list[str]) -> dict[str, Any]:
     return cfg
 
 
+def _resuming(resume) -> bool:
+    """Whether ``resume`` (as Hydra's resolvers see it: a string or None) names a run."""
+    return resume not in (None, "None", "null", "")
+
+
 def _run_dir(resume, root, task, model, algo, seed) -> str:
-    if resume not in (None, "None", "null", ""):
-        return str(resume)
-    return f"{root}/{task}-{model}-{algo}-{seed}-{_STAMP}"
+    return str(resume) if _resuming(resume) else f"{root}/{task}-{model}-{algo}-{seed}-{_STAMP}"
 
 
 def _hydra_subdir(resume) -> str:
     """Where Hydra records an invocation in its run directory: ``.hydra``, and for ``resume=`` its own
     ``.hydra/resume-<time>`` (the run's first record, how it was started, stays)."""
-    return ".hydra" if resume in (None, "None", "null", "") else f".hydra/resume-{_STAMP}"
+    return f".hydra/resume-{_STAMP}" if _resuming(resume) else ".hydra"
 
 
 if not OmegaConf.has_resolver("hepi_run_dir"):
