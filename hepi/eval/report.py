@@ -311,12 +311,50 @@ def generalization(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list
                      f"eval-shapes=<unseen>.json ({unseen[0]['num_episodes']} scenes)"])
         method = f"{rs[0]['model']} + {rs[0]['algo']}"
         rows[-1][1] = method
-        entries.append({"task": task, "method": f"{method}, trained on {trained}", **scores})
+        entries.append({"task": task, "method": method, "trained": trained,
+                        "n_trained": len(rs[0]["options"].get("shapes") or ()), "unseen": scores,
+                        "seen": {"return": rows[-1][4], "success": rows[-1][5]}})
     if not rows:
         return []
     header = ["task", "method", "trained on", "seeds", "return (trained shapes)", "success (trained shapes)",
               "return (unseen)", "success (unseen)", "unseen from"]
-    return write_table(out, "generalization", header, rows) + plot_bars(entries, out, "generalization")
+    return write_table(out, "generalization", header, rows) + plot_generalization(entries, out)
+
+
+def plot_generalization(entries: list[dict], out: Path) -> list[Path]:
+    """One figure per metric: a panel per task, the training sets on x (fewest shapes first), a bar
+    per method with the IQM on the unseen shapes and its 95% CI, a dot on the trained shapes."""
+    plt = _pyplot()
+    tasks = sorted({e["task"] for e in entries})
+    methods = sorted({e["method"] for e in entries})
+    colors = {m: plt.cm.tab10(i % 10) for i, m in enumerate(methods)}
+    width = 0.8 / len(methods)
+    written = []
+    for m in METRICS:
+        fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks) + 1, 3.4), squeeze=False)
+        for ax, task in zip(axes.flat, tasks, strict=True):
+            es = [e for e in entries if e["task"] == task]
+            sets = sorted({(e["n_trained"], e["trained"]) for e in es})
+            for j, method in enumerate(methods):
+                mine = {e["trained"]: e for e in es if e["method"] == method}
+                xs = [i + (j - (len(methods) - 1) / 2) * width for i, (_, t) in enumerate(sets) if t in mine]
+                if not xs:
+                    continue
+                got = [mine[t] for _, t in sets if t in mine]
+                est = np.array([e["unseen"][m][0] for e in got])
+                err = np.array([[e["unseen"][m][0] - e["unseen"][m][1], e["unseen"][m][2] - e["unseen"][m][0]]
+                                for e in got]).T
+                ax.bar(xs, est, width, yerr=err, capsize=3, color=colors[method], label=f"{method}: unseen")
+                ax.plot(xs, [e["seen"][m][0] for e in got], "o", color=colors[method], mec="black",
+                        label=f"{method}: trained shapes")
+            ax.set_xticks(range(len(sets)), [t for _, t in sets], fontsize=8)
+            ax.set_xlabel("trained on")
+            ax.set_ylabel(f"IQM {m} (95% CI)")
+            ax.set_title(f"{task}: {m} on the unseen shapes", fontsize=9)
+            ax.grid(alpha=0.3, axis="y")
+        axes.flat[-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+        written.append(_save(fig, out / f"generalization-{m}"))
+    return written
 
 
 def _robustness_point(run: dict, e: dict) -> tuple[str, float, float] | None:
