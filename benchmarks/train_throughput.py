@@ -9,6 +9,11 @@ first is the reference, and the JSON reports each one's frames/s as a ratio to i
     python benchmarks/train_throughput.py --task rigid-sliding --model hepi --iterations 4 \
         --setting "" --setting "epochs=1 minibatch_size=256"
 
+``--capacity`` also measures what the host gives two processes at once, before and after the
+settings: a fixed one-thread GEMM + GELU loop alone, then two copies side by side; the ratio of
+their throughputs (2.0 on two free cores) is the ceiling of any two-core setting in the same run
+(on a shared VM it varies with the neighbours).
+
 Writes benchmarks/results/train_throughput-<task>-<model>.json.
 """
 
@@ -17,6 +22,8 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -24,6 +31,28 @@ from hepi.rl.train_cli import compose_config
 from hepi.rl.trainer import Trainer
 
 OUT_DIR = Path(__file__).parent / "results"
+
+
+PROBE = """
+import time, torch
+torch.set_num_threads(1)
+a, w = torch.randn(8192, 64), torch.randn(64, 64)
+start = time.perf_counter()
+for _ in range(1500):
+    torch.nn.functional.gelu(a @ w)
+print(time.perf_counter() - start)
+"""
+
+
+def parallel_capacity() -> dict[str, float]:
+    """Seconds of the probe alone and of two copies at once (the slower), and the throughput ratio."""
+    def run(n: int) -> float:
+        procs = [subprocess.Popen([sys.executable, "-c", PROBE], stdout=subprocess.PIPE, text=True)
+                 for _ in range(n)]
+        return max(float(p.communicate()[0]) for p in procs)
+
+    alone, together = run(1), run(2)
+    return {"alone_s": alone, "two_at_once_s": together, "ratio": 2 * alone / together}
 
 
 def make_trainer(task: str, model: str, overrides: list[str]) -> Trainer:
@@ -48,8 +77,16 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=4, help="timed iterations per setting")
     parser.add_argument("--setting", action="append", default=None,
                         help='space-separated overrides of one setting ("" = the preset); repeatable')
+    parser.add_argument("--capacity", action="store_true",
+                        help="also measure the host's two-process capacity, before and after")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="JSON path (default benchmarks/results/train_throughput-<task>-<model>.json)")
     args = parser.parse_args()
     settings = args.setting or [""]
+    if any(o.startswith("threads=") for s in settings for o in s.split()):
+        parser.error("threads= is process-wide (each trainer sets it when built): compare thread counts "
+                     "in separate runs; shards=N is per trainer")
+    capacity = [parallel_capacity()] if args.capacity else []
     trainers = [make_trainer(args.task, args.model, s.split()) for s in settings]
     for t in trainers:  # warm-up: first-call allocations and kernel builds
         time_iteration(t)
@@ -57,6 +94,10 @@ def main() -> None:
     for _ in range(args.iterations):
         for i, t in enumerate(trainers):
             times[i].append(time_iteration(t))
+    if args.capacity:
+        capacity.append(parallel_capacity())
+        print("host capacity, two processes against one: " + ", ".join(f"x{c['ratio']:.2f}" for c in capacity)
+              + " (before, after)")
     rows = []
     for setting, ts in zip(settings, times, strict=True):
         fps = [x["frames"] / (x["collect_s"] + x["update_s"]) for x in ts]
@@ -67,10 +108,10 @@ def main() -> None:
         row["fps_ratio"] = row["fps_median"] / rows[0]["fps_median"]
         print(f"{row['setting']:40s} {row['fps_median']:8.0f} frames/s  x{row['fps_ratio']:.2f}  "
               f"collect {row['collect_fraction']:.0%}")
-    out = OUT_DIR / f"train_throughput-{args.task}-{args.model}.json"
-    OUT_DIR.mkdir(parents=True, exist_ok=True)
+    out = args.out or OUT_DIR / f"train_throughput-{args.task}-{args.model}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"task": args.task, "model": args.model, "iterations": args.iterations,
-                               "settings": rows}, indent=2) + "\n")
+                               "settings": rows, "capacity": capacity}, indent=2) + "\n")
     print(f"wrote {out}")
 
 

@@ -73,7 +73,7 @@ def test_the_model_and_algo_yamls_restate_the_code_defaults_and_never_differ():
     """configs/model/*.yaml and configs/algo/*.yaml list the paper's values so that --help shows them
     and sweeps can address them; each equals the constructor's default, so a default lives in code."""
     from hepi.nn import POLICIES
-    from hepi.rl.trainer import ALGOS
+    from hepi.rl.losses import ALGOS
 
     for name, (target, _) in POLICIES.items():
         options = _compose(f"model={name}").model.options

@@ -20,7 +20,7 @@ from omegaconf import OmegaConf
 from hepi.eval import experiment, report
 from hepi.nn.factory import POLICIES
 from hepi.rl import train_cli
-from hepi.rl.trainer import make_objective
+from hepi.rl.losses import make_objective
 from hepi.tasks.registry import task_class
 
 EXPERIMENTS = train_cli._choices("experiment")

@@ -77,10 +77,11 @@ def test_rollout_flattens_time_major_and_minibatches_cover_once():
     batch = roll.finish(torch.zeros(B), 0.99, 0.95)
     assert batch.size == T * B and batch.obs.batch_size == T * B
     assert torch.equal(batch.values, torch.arange(T).repeat_interleave(B).float())
-    seen = torch.cat([mb.values for mb in batch.minibatches(4, torch.Generator().manual_seed(0))])
+    indices = batch.minibatch_indices(4, torch.Generator().manual_seed(0))
+    seen = torch.cat([batch.index(i).values for i in indices])
     assert torch.equal(seen.sort().values, batch.values.sort().values)
     with pytest.raises(ValueError, match="minibatch_size"):
-        next(batch.minibatches(100, torch.Generator()))
+        next(batch.minibatch_indices(100, torch.Generator()))
 
 
 def test_normalizer_is_the_rms_over_real_nodes_of_all_batches():

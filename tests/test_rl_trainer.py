@@ -119,13 +119,13 @@ def test_eval_writes_json_with_fixed_scenes(full_run):
 def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
     trainer = Trainer(_cfg(), run_dir=tmp_path, progress=False)
 
-    good = trainer.objective
+    good = trainer.losses.objective
 
     def nan_after_first(mean, var, *args):
         loss, stats = good(mean, var, *args)
         return (loss * float("nan") if trainer.iteration >= 1 else loss), stats
 
-    trainer.objective = nan_after_first
+    trainer.losses.objective = nan_after_first
     with pytest.raises(TrainingDiverged, match="non-finite loss at iteration 2"):
         trainer.train()
     assert torch.load(tmp_path / "last.pt", weights_only=True)["counters"]["iteration"] == 1
@@ -170,6 +170,28 @@ def test_sharded_updates_match_unsharded_ones(full_run, tmp_path):
         torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
     for a, b in zip(full.critic.state_dict().values(), sharded.critic.state_dict().values(), strict=True):
         torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
+
+
+def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
+    """processes=2 (a worker process computing half of every minibatch on the shared parameters)
+    trains the same networks as one process, to float32 round-off; the worker stops with close()."""
+    full, _ = full_run
+    split = Trainer(_cfg("processes=2"), run_dir=tmp_path, progress=False)
+    worker = split.processes.workers[0]
+    assert worker.is_alive()
+    split.train()
+    assert split.iteration == full.iteration
+    for a, b in zip(full.policy.state_dict().values(), split.policy.state_dict().values(), strict=True):
+        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
+    for a, b in zip(full.critic.state_dict().values(), split.critic.state_dict().values(), strict=True):
+        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
+    split.close()
+    assert not worker.is_alive()
+
+
+def test_update_processes_name_what_they_cannot_serve(tiny_train_config):
+    with pytest.raises(ValueError, match="choose one way to split"):
+        Trainer(tiny_train_config(processes=2, shards=2), progress=False)
 
 
 def test_keep_freed_memory_reports_whether_glibc_took_the_settings():

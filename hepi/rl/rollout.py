@@ -52,13 +52,13 @@ class Batch:
         return Batch(self.obs.index(idx), *(getattr(self, k)[idx] for k in (
             "actions", "log_probs", "means", "variances", "values", "advantages", "returns")))
 
-    def minibatches(self, size: int, generator: torch.Generator):
-        """Yield random disjoint minibatches of ``size`` samples (the remainder is dropped)."""
+    def minibatch_indices(self, size: int, generator: torch.Generator):
+        """Yield the indices [size] of random disjoint minibatches (the remainder is dropped)."""
         if not 0 < size <= self.size:
             raise ValueError(f"minibatch_size must be in [1, {self.size}] (frames per batch); got {size}")
         perm = torch.randperm(self.size, generator=generator)
         for start in range(0, self.size - size + 1, size):
-            yield self.index(perm[start:start + size])
+            yield perm[start:start + size]
 
 
 class Rollout:

@@ -53,7 +53,7 @@ config.register()  # the schema configs/config.yaml starts from
 GROUPS = ("task", "model", "algo", "preset")  # the config groups a user picks; the others are internal
 HYDRA_FILES = {".hydra", "train_cli.log"}  # what Hydra writes into a run directory before the run starts
 # keys a resumed sweep job may take from the sweep's config rather than its saved one (how, not what)
-RESUME_KEYS = ("device", "threads", "shards", "keep_freed_memory", "tensorboard", "max_minutes",
+RESUME_KEYS = ("device", "threads", "shards", "processes", "keep_freed_memory", "tensorboard", "max_minutes",
                "total_frames")
 # hydra/launcher= choices -> the plugin module that provides them (None: Hydra's own)
 LAUNCHERS = {"basic": None, "joblib": "hydra_plugins.hydra_joblib_launcher",
@@ -237,7 +237,7 @@ def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bo
         sweep_job: bool = False) -> int:
     """Train (or resume) one run described by the composed ``cfg`` in ``run_dir``; exit code.
     A ``sweep_job`` whose ``run_dir`` holds last.pt resumes from it."""
-    from hepi.rl.trainer import Trainer, TrainingDiverged
+    from hepi.rl.trainer import Trainer
 
     run_dir = Path(run_dir)
     _log.info("hepi train %s", " ".join(shlex.quote(o) for o in overrides))
@@ -257,6 +257,16 @@ def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bo
     _log.info("task=%s model=%s algo=%s seed=%s num_envs=%s total_frames=%s max_minutes=%s "
               "(the full config: %s)", c["task"]["id"], c["model"]["name"], c["algo"]["name"], c["seed"],
               c["num_envs"], c["total_frames"], c["max_minutes"], trainer.run_dir / "config.yaml")
+    try:
+        return _train(trainer)
+    finally:
+        trainer.close()
+
+
+def _train(trainer) -> int:
+    """Train a built trainer (unless it has nothing left to do); the exit code of ``run``."""
+    from hepi.rl.trainer import TrainingDiverged
+
     idle = _nothing_to_train(trainer)
     if idle:
         _say(idle)

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import copy
 import ctypes
-import inspect
 import json
 import math
 import os
@@ -40,13 +39,27 @@ from hepi.rl.device import torch_device
 from hepi.rl.episodes import run_episodes
 from hepi.rl.gaussian import flat, log_prob
 from hepi.rl.logger import Logger
+from hepi.rl.losses import Losses, make_objective, normalized_advantages
 from hepi.rl.normalize import VecNormalizer
-from hepi.rl.ppo import PPOObjective
+from hepi.rl.processes import UpdateProcesses
 from hepi.rl.rollout import Batch, Rollout
-from hepi.rl.trpl.objective import TRPLObjective
 
-ALGOS = {"ppo": PPOObjective, "trpl": TRPLObjective}
 _M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc mallopt parameters
+
+
+def _update_processes(cfg: dict[str, Any], policy, critic, spec,
+                      device: torch.device) -> UpdateProcesses | None:
+    """The run's update processes (``processes`` > 1), or None; a setting they cannot serve is named."""
+    n = cfg["processes"]
+    if n == 1:
+        return None
+    if device.type != "cpu":
+        raise ValueError(f"processes={n} splits updates over CPU processes; device={cfg['device']} "
+                         "runs them on the accelerator: use processes=1 there")
+    if cfg["shards"] > 1:
+        raise ValueError(f"processes={n} and shards={cfg['shards']}: choose one way to split the "
+                         "minibatches (processes for the CPU's cores)")
+    return UpdateProcesses(n, policy, critic, cfg, spec)
 
 
 def keep_freed_memory() -> bool:
@@ -68,19 +81,6 @@ class TrainingDiverged(RuntimeError):
     """A loss became NaN or infinite."""
 
 
-def make_objective(algo: dict[str, Any]):
-    """The policy objective of ``algo`` = {"name": "ppo" | "trpl", **its options}."""
-    name = algo.get("name")
-    if name not in ALGOS:
-        raise ValueError(f"algo: unknown algorithm {name!r}; choose one of: {', '.join(ALGOS)}")
-    cls = ALGOS[name]
-    options = {k: v for k, v in algo.items() if k != "name"}
-    allowed = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
-    unknown = sorted(set(options) - set(allowed))
-    if unknown:
-        raise ValueError(f"algo {name!r}: unknown option(s) {', '.join(unknown)}; "
-                         f"allowed: {', '.join(allowed)}")
-    return cls(**options)
 
 
 def _check_sizes(cfg: dict[str, Any], horizon: int) -> None:
@@ -119,7 +119,8 @@ class Trainer:
         self.policy.to(self.device)
         self.critic.to(self.device)
         self.normalizer = VecNormalizer.for_spec(self.spec, floor=cfg["normalizer"]["floor"])
-        self.objective = make_objective(dict(cfg["algo"]))
+        self.losses = Losses(self.policy, self.critic, make_objective(dict(cfg["algo"])), cfg)
+        self.processes = _update_processes(cfg, self.policy, self.critic, self.spec, self.device)
         adam = dict(eps=cfg["adam_eps"])
         self.opt_actor = torch.optim.Adam(self.policy.parameters(), lr=cfg["lr_actor"], **adam)
         self.opt_critic = torch.optim.Adam(self.critic.parameters(), lr=cfg["lr_critic"], **adam)
@@ -148,7 +149,7 @@ class Trainer:
         for _ in range(cfg["rollout_steps"]):
             self.normalizer.update(obs)
             nobs = self.normalizer(obs, noise_std=noise, generator=self.generator).to(self.device)
-            mean, std, value = self._forward(nobs)
+            mean, std, value = self.losses.forward(nobs)
             eps = torch.randn(mean.shape, generator=self.generator).to(self.device)
             action = mean + std * eps
             var = std**2
@@ -171,7 +172,7 @@ class Trainer:
                     v[done] = 0.0
                 ep_return[done] = 0.0
         self.obs = obs
-        with self._autocast():
+        with self.losses.autocast():
             last_value = self.critic(self.normalizer(obs).to(self.device)).float()
         batch = roll.finish(last_value, cfg["gamma"], cfg["lam"])
         batch.obs = batch.obs.to(self.device)
@@ -190,15 +191,23 @@ class Trainer:
         progress = min(self.frames / cfg["total_frames"], 1.0)
         sums: dict[str, float] = {}
         count = 0
+        if self.processes is not None:
+            self.processes.set_batch(batch)
         for _ in range(cfg["epochs"]):
-            for mb in batch.minibatches(cfg["minibatch_size"], self.generator):
-                adv = mb.advantages
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            for idx in batch.minibatch_indices(cfg["minibatch_size"], self.generator):
+                mb = batch.index(idx)
+                adv = normalized_advantages(mb.advantages)
                 self.opt_actor.zero_grad(set_to_none=True)
                 self.opt_critic.zero_grad(set_to_none=True)
-                # forward + backward of the actor and critic losses, in shards on worker threads
-                _, stats = self.shards(lambda s, mb=mb, adv=adv: self._losses(mb.index(s), adv[s], progress),
-                                       mb.size)
+                # forward + backward of the actor and critic losses: in shards on worker threads,
+                # or split over the update processes
+                def local(s, mb=mb, adv=adv):
+                    return self.losses(mb.index(s), adv[s], progress)
+
+                if self.processes is not None:
+                    _, stats = self.processes(idx, progress, local)
+                else:
+                    _, stats = self.shards(local, mb.size)
                 pi_loss, critic_loss = stats.pop("actor_loss"), stats.pop("critic_loss")
                 if not (torch.isfinite(pi_loss) and torch.isfinite(critic_loss)):
                     raise TrainingDiverged(f"non-finite loss at iteration {self.iteration + 1}: "
@@ -209,41 +218,6 @@ class Trainer:
                     sums[k] = sums.get(k, 0.0) + float(v)
                 count += 1
         return {f"loss/{k}": v / count for k, v in sums.items()}
-
-    def _losses(self, mb: Batch, adv: torch.Tensor, progress: float
-                ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """Actor + critic loss of (a shard of) a minibatch, with normalized advantages ``adv``.
-
-        The two losses have disjoint parameters, so one backward of their sum gives each its
-        gradient; both are also returned (detached) in the stats.
-        """
-        mean, std, values = self._forward(mb.obs)
-        pi_loss, stats = self.objective(flat(mean), flat(std**2), flat(mb.actions), mb.log_probs,
-                                        flat(mb.means), flat(mb.variances), adv, progress)
-        v_loss = self._value_loss(values, mb.values, mb.returns)
-        critic_loss = self.cfg["critic_coef"] * v_loss
-        stats.update(value_loss=v_loss.detach(), actor_loss=pi_loss.detach(),
-                     critic_loss=critic_loss.detach())
-        return pi_loss + critic_loss, stats
-
-    def _forward(self, obs: Graph) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Policy mean and std [B, *action_shape] and critic value [B], in float32; with ``autocast``
-        the networks run under torch.autocast in bfloat16 (the objectives stay in float32/64)."""
-        with self._autocast():
-            mean, std = self.policy.mean_std(obs)
-            value = self.critic(obs)
-        return mean.float(), std.float(), value.float()
-
-    def _autocast(self) -> torch.autocast:
-        return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.cfg["autocast"])
-
-    def _value_loss(self, values, old_values, returns):
-        clip = self.cfg["value_clip"]
-        loss = (values - returns) ** 2
-        if clip:
-            clipped = old_values + (values - old_values).clamp(-clip, clip)
-            loss = torch.max(loss, (clipped - returns) ** 2)
-        return 0.5 * loss.mean()
 
     def _step(self, opt: torch.optim.Optimizer, module: torch.nn.Module) -> torch.Tensor:
         """Clip the module's gradient (if configured), step; -> its norm before clipping."""
@@ -308,6 +282,13 @@ class Trainer:
         trainer = cls(cfg, run_dir=run_dir, progress=progress)
         trainer.load_state_dict(state)
         return trainer
+
+    def close(self) -> None:
+        """Stop the update's worker threads and processes (the trainer cannot update afterwards)."""
+        self.shards.close()
+        if self.processes is not None:
+            self.processes.close()
+            self.processes = None
 
     def save(self, name: str, state: dict[str, Any] | None = None) -> None:
         checkpoint.save(self.run_dir / f"{name}.pt", state or self.state_dict())

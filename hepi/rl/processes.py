@@ -1,0 +1,180 @@
+"""Data parallelism over processes: each minibatch's forward + backward split between the trainer's
+process and worker processes, for the cores that threads use poorly (the trainer's ``processes``).
+
+Thread shards (``hepi.nn.parallel``) serialize on the interpreter's lock wherever Python runs
+between the kernels; at the CPU preset's 128-graph minibatches two shards gave 1.19x on a host that
+gave two processes 1.9x (docs/RESULTS.md). Here every worker is a process of its own:
+
+- it builds replicas of the policy and critic whose parameters *are* the trainer's (shared memory:
+  the optimizer's in-place steps reach them, nothing is copied per step);
+- it gets the iteration's batch once (its tensors move to shared memory), then per minibatch only
+  the minibatch's indices;
+- it computes its shard's loss and backward, writes its gradients into a shared buffer, which the
+  trainer adds to its own, and returns its (detached) statistics.
+
+Shards and their loss weights are those of ShardedBackward (contiguous, weighted by size), so the
+summed gradient is that of the minibatch's mean loss. CPU only.
+"""
+
+from __future__ import annotations
+
+import queue
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+import torch
+import torch.multiprocessing as mp
+from torch import Tensor
+
+from hepi.rl.losses import Losses, make_objective, normalized_advantages
+from hepi.rl.rollout import Batch
+from hepi.spec import TaskSpec
+
+LocalLoss = Callable[[slice], tuple[Tensor, dict[str, Tensor]]]
+POLL_S = 1.0  # s between checks that the workers are alive while waiting for them
+
+
+def shard_slices(size: int, n: int) -> list[slice]:
+    """``n`` contiguous shards of ``size`` samples (as ShardedBackward)."""
+    return [slice(i * size // n, (i + 1) * size // n) for i in range(n)]
+
+
+def parameters(policy: torch.nn.Module, critic: torch.nn.Module) -> list[torch.nn.Parameter]:
+    return [*policy.parameters(), *critic.parameters()]
+
+
+class UpdateProcesses:
+    """``processes - 1`` worker processes that compute the later shards of every minibatch.
+
+    policy, critic: the trainer's modules (their parameters are moved to shared memory); cfg: the
+    run's validated config (model, critic, algo and loss keys); spec: the task's TaskSpec.
+    """
+
+    def __init__(self, processes: int, policy: torch.nn.Module, critic: torch.nn.Module,
+                 cfg: dict[str, Any], spec: TaskSpec):
+        if processes < 2:
+            raise ValueError(f"processes: UpdateProcesses needs 2 or more, got {processes}")
+        self.n = processes
+        self.params = parameters(policy, critic)
+        for p in self.params:
+            p.data.share_memory_()
+        numel = sum(p.numel() for p in self.params)
+        ctx = mp.get_context("spawn")
+        self.grads = [torch.zeros(numel).share_memory_() for _ in range(processes - 1)]
+        self.commands = [ctx.Queue() for _ in range(processes - 1)]
+        self.results = ctx.Queue()
+        self.workers = [ctx.Process(target=_worker, daemon=True, name=f"hepi-update-{rank}",
+                                    args=(rank, processes, cfg, spec, self.params, self.grads[rank - 1],
+                                          self.commands[rank - 1], self.results))
+                        for rank in range(1, processes)]
+        for w in self.workers:
+            w.start()
+        self._wait()  # each worker reports once it has built its replicas
+
+    def set_batch(self, batch: Batch) -> None:
+        """The iteration's batch, for the workers' minibatches (sent once; shared memory)."""
+        for q in self.commands:
+            q.put(("batch", batch))
+
+    def __call__(self, idx: Tensor, progress: float, local: LocalLoss) -> tuple[Tensor, dict[str, Tensor]]:
+        """Forward + backward of the minibatch ``idx`` [M] (indices into the batch): shard 0 here
+        by ``local(slice)`` (its mean loss and stats), the others in the workers; gradients summed
+        into the parameters' ``.grad``. -> (loss, stats) of the whole minibatch, detached."""
+        shards = shard_slices(len(idx), self.n)
+        for q in self.commands:
+            q.put(("minibatch", (idx.numpy(), progress)))  # by value: no shared segment per step
+        loss, stats = local(shards[0])
+        weight = (shards[0].stop - shards[0].start) / len(idx)
+        (loss * weight).backward()
+        loss, stats = loss.detach() * weight, {k: v.detach() * weight for k, v in stats.items()}
+        for rank, worker_stats in self._wait():
+            self._add_grads(self.grads[rank - 1])
+            loss = loss + worker_stats.pop("loss")
+            stats = {k: v + worker_stats[k] for k, v in stats.items()}  # tensor + float
+        return loss, stats
+
+    def _add_grads(self, flat: Tensor) -> None:
+        offset = 0
+        for p in self.params:
+            g = flat[offset:offset + p.numel()].view_as(p)
+            offset += p.numel()
+            if p.grad is None:
+                p.grad = g.clone()
+            else:
+                p.grad.add_(g)
+
+    def _wait(self) -> list[tuple[int, dict[str, Tensor]]]:
+        """One message from every worker: (rank, stats); a worker's error or death raised here."""
+        got = []
+        while len(got) < len(self.workers):
+            try:
+                rank, kind, payload = self.results.get(timeout=POLL_S)
+            except queue.Empty:
+                dead = [w.name for w in self.workers if not w.is_alive()]
+                if dead:
+                    raise RuntimeError(f"update process(es) {', '.join(dead)} died (exit codes "
+                                       f"{[w.exitcode for w in self.workers]}); processes=1 runs "
+                                       "without") from None
+                continue
+            if kind == "error":
+                raise RuntimeError(f"update process {rank} failed:\n{payload}")
+            got.append((rank, payload))
+        return got
+
+    def close(self) -> None:
+        for q in self.commands:
+            q.put(("stop", None))
+        for w in self.workers:
+            w.join(timeout=10)
+            if w.is_alive():
+                w.terminate()
+        self.workers = []
+
+
+def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list[Tensor], grads: Tensor,
+            commands: mp.Queue, results: mp.Queue) -> None:
+    """A worker's loop: build the replicas on the shared parameters, then serve minibatches."""
+    from hepi.nn import make_critic, make_policy
+
+    try:
+        torch.set_num_threads(1)
+        policy = make_policy(cfg["model"]["name"], spec, **cfg["model"]["options"])
+        critic = make_critic(spec, **cfg["critic"])
+        own = parameters(policy, critic)
+        if [p.shape for p in own] != [p.shape for p in params]:
+            raise ValueError("the replicas' parameters do not match the trainer's")
+        for p, shared in zip(own, params, strict=True):
+            p.data = shared
+        losses = Losses(policy, critic, make_objective(dict(cfg["algo"])), cfg)
+        results.put((rank, "ready", {}))
+        batch = None
+        while True:
+            kind, payload = commands.get()
+            if kind == "stop":
+                return
+            if kind == "batch":
+                batch = payload
+                continue
+            idx, progress = payload
+            idx = torch.from_numpy(idx)
+            mb = batch.index(idx)
+            adv = normalized_advantages(mb.advantages)
+            s = shard_slices(len(idx), n)[rank]
+            weight = (s.stop - s.start) / len(idx)
+            for p in own:
+                p.grad = None
+            loss, stats = losses(mb.index(s), adv[s], progress)
+            (loss * weight).backward()
+            offset = 0
+            for p in own:
+                view = grads[offset:offset + p.numel()]
+                offset += p.numel()
+                if p.grad is None:
+                    view.zero_()
+                else:
+                    view.copy_(p.grad.reshape(-1))
+            out = {k: float(v) * weight for k, v in stats.items()}  # floats: no shared segments
+            results.put((rank, "minibatch", {"loss": float(loss) * weight, **out}))
+    except Exception:  # noqa: BLE001 - reported to the trainer, which raises it
+        results.put((rank, "error", traceback.format_exc()))
