@@ -165,11 +165,16 @@ def test_sharded_updates_match_unsharded_ones(full_run, tmp_path):
     full, _ = full_run
     sharded = Trainer(_cfg("shards=2"), run_dir=tmp_path, progress=False)
     sharded.train()
-    assert sharded.iteration == full.iteration
-    for a, b in zip(full.policy.state_dict().values(), sharded.policy.state_dict().values(), strict=True):
-        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
-    for a, b in zip(full.critic.state_dict().values(), sharded.critic.state_dict().values(), strict=True):
-        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
+    _assert_same_networks(sharded, full)
+
+
+def _assert_same_networks(got: Trainer, expected: Trainer) -> None:
+    """The same iteration count, policy and critic weights to float32 round-off."""
+    assert got.iteration == expected.iteration
+    for module in ("policy", "critic"):
+        want, have = getattr(expected, module).state_dict(), getattr(got, module).state_dict()
+        for a, b in zip(want.values(), have.values(), strict=True):
+            torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
 
 
 def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
@@ -180,11 +185,7 @@ def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
     worker = split.processes.workers[0]
     assert worker.is_alive()
     split.train()
-    assert split.iteration == full.iteration
-    for a, b in zip(full.policy.state_dict().values(), split.policy.state_dict().values(), strict=True):
-        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
-    for a, b in zip(full.critic.state_dict().values(), split.critic.state_dict().values(), strict=True):
-        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
+    _assert_same_networks(split, full)
     split.close()
     assert not worker.is_alive()
 
