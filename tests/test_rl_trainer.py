@@ -3,7 +3,12 @@ exact resume after an interruption, NaN handling, eval.json, CLI errors."""
 
 import json
 import math
+import os
 import platform
+import signal
+import subprocess
+import sys
+import time
 from types import SimpleNamespace
 
 import pytest
@@ -188,6 +193,25 @@ def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
     _assert_same_networks(split, full)
     split.close()
     assert not worker.is_alive()
+
+
+def test_an_update_process_ends_when_its_trainer_is_killed():
+    """SIGKILL gives the worker no "stop": it notices its parent is gone and exits by itself."""
+    code = ("import time\nfrom hepi.rl.train_cli import compose_config\nfrom hepi.rl.trainer import Trainer\n"
+            f"t = Trainer(compose_config({[*TINY, 'processes=2']!r}), run_dir=None, progress=False)\n"
+            "print(t.processes.workers[0].pid, flush=True)\ntime.sleep(120)\n")
+    trainer = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    worker = int(trainer.stdout.readline())
+    os.kill(trainer.pid, signal.SIGKILL)
+    trainer.wait()
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"update process {worker} still runs 30 s after its trainer was killed")
 
 
 def test_update_processes_name_what_they_cannot_serve(tiny_train_config):

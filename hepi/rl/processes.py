@@ -18,6 +18,7 @@ summed gradient is that of the minibatch's mean loss. CPU only.
 
 from __future__ import annotations
 
+import os
 import queue
 import traceback
 from collections.abc import Callable
@@ -66,7 +67,7 @@ class UpdateProcesses:
         self.results = ctx.Queue()
         self.workers = [ctx.Process(target=_worker, daemon=True, name=f"hepi-update-{rank}",
                                     args=(rank, processes, cfg, spec, self.params, self.grads[rank - 1],
-                                          self.commands[rank - 1], self.results))
+                                          self.commands[rank - 1], self.results, os.getpid()))
                         for rank in range(1, processes)]
         for w in self.workers:
             w.start()
@@ -133,8 +134,9 @@ class UpdateProcesses:
 
 
 def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list[Tensor], grads: Tensor,
-            commands: mp.Queue, results: mp.Queue) -> None:
-    """A worker's loop: build the replicas on the shared parameters, then serve minibatches."""
+            commands: mp.Queue, results: mp.Queue, parent: int) -> None:
+    """A worker's loop: build the replicas on the shared parameters, then serve minibatches; it ends
+    on "stop" or when the trainer's process ``parent`` is gone (killed: no "stop" comes)."""
     from hepi.nn import make_critic, make_policy
 
     try:
@@ -150,7 +152,12 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
         results.put((rank, "ready", {}))
         batch = None
         while True:
-            kind, payload = commands.get()
+            try:
+                kind, payload = commands.get(timeout=POLL_S)
+            except queue.Empty:
+                if os.getppid() != parent:
+                    return
+                continue
             if kind == "stop":
                 return
             if kind == "batch":
