@@ -331,7 +331,7 @@ def plot_generalization(entries: list[dict], out: Path) -> list[Path]:
     width = 0.8 / len(methods)
     written = []
     for m in METRICS:
-        fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks) + 1, 3.4), squeeze=False)
+        fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks) + 1, 3.8), squeeze=False)
         for ax, task in zip(axes.flat, tasks, strict=True):
             es = [e for e in entries if e["task"] == task]
             sets = sorted({(e["n_trained"], e["trained"]) for e in es})
@@ -347,7 +347,7 @@ def plot_generalization(entries: list[dict], out: Path) -> list[Path]:
                 ax.bar(xs, est, width, yerr=err, capsize=3, color=colors[method], label=f"{method}: unseen")
                 ax.plot(xs, [e["seen"][m][0] for e in got], "o", color=colors[method], mec="black",
                         label=f"{method}: trained shapes")
-            ax.set_xticks(range(len(sets)), [t for _, t in sets], fontsize=8)
+            ax.set_xticks(range(len(sets)), [t.replace(",", ",\n") for _, t in sets], fontsize=8)
             ax.set_xlabel("trained on")
             ax.set_ylabel(f"IQM {m} (95% CI)")
             ax.set_title(f"{task}: {m} on the unseen shapes", fontsize=9)
