@@ -182,6 +182,6 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
                 else:
                     view.copy_(p.grad.reshape(-1))
             out = {k: float(v) * weight for k, v in stats.items()}  # floats: no shared segments
-            results.put((rank, "minibatch", {"loss": float(loss) * weight, **out}))
+            results.put((rank, "minibatch", {"loss": float(loss.detach()) * weight, **out}))
     except Exception:  # noqa: BLE001 - reported to the trainer, which raises it
         results.put((rank, "error", traceback.format_exc()))
