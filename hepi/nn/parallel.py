@@ -22,6 +22,20 @@ from torch import Tensor
 LossFn = Callable[[slice], tuple[Tensor, dict[str, Tensor]]]
 
 
+def shard_slices(size: int, n: int) -> list[slice]:
+    """``n`` contiguous shards of a batch of ``size`` samples."""
+    return [slice(i * size // n, (i + 1) * size // n) for i in range(n)]
+
+
+def weighted_backward(loss_fn: LossFn, s: slice, size: int) -> tuple[Tensor, dict[str, Tensor]]:
+    """Backward of shard ``s``'s mean loss weighted by its share of ``size`` samples -> the weighted
+    loss and stats, detached (their sum over the shards is the whole batch's mean)."""
+    loss, stats = loss_fn(s)
+    weight = (s.stop - s.start) / size
+    (loss * weight).backward()
+    return loss.detach() * weight, {k: v.detach() * weight for k, v in stats.items()}
+
+
 class ShardedBackward:
     """Run ``loss_fn(shard)`` and its backward for ``workers`` contiguous shards of a batch in parallel.
 
@@ -43,16 +57,12 @@ class ShardedBackward:
         """
         if batch < 1:
             raise ValueError(f"batch: must be >= 1, got {batch}")
-        n = min(self.workers, batch)
-        shards = [slice(i * batch // n, (i + 1) * batch // n) for i in range(n)]
+        shards = shard_slices(batch, min(self.workers, batch))
 
         def run(s: slice) -> tuple[Tensor, dict[str, Tensor]]:
-            loss, stats = loss_fn(s)
-            weight = (s.stop - s.start) / batch
-            (loss * weight).backward()
-            return loss.detach() * weight, {k: v.detach() * weight for k, v in stats.items()}
+            return weighted_backward(loss_fn, s, batch)
 
-        if self.pool is None or n == 1:
+        if self.pool is None or len(shards) == 1:
             results = [run(s) for s in shards]
         else:
             threads = torch.get_num_threads()

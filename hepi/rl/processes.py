@@ -28,17 +28,13 @@ import torch
 import torch.multiprocessing as mp
 from torch import Tensor
 
+from hepi.nn.parallel import shard_slices, weighted_backward
 from hepi.rl.losses import Losses, make_objective, normalized_advantages
 from hepi.rl.rollout import Batch
 from hepi.spec import TaskSpec
 
 LocalLoss = Callable[[slice], tuple[Tensor, dict[str, Tensor]]]
 POLL_S = 1.0  # s between checks that the workers are alive while waiting for them
-
-
-def shard_slices(size: int, n: int) -> list[slice]:
-    """``n`` contiguous shards of ``size`` samples (as ShardedBackward)."""
-    return [slice(i * size // n, (i + 1) * size // n) for i in range(n)]
 
 
 def parameters(policy: torch.nn.Module, critic: torch.nn.Module) -> list[torch.nn.Parameter]:
@@ -85,10 +81,7 @@ class UpdateProcesses:
         shards = shard_slices(len(idx), self.n)
         for q in self.commands:
             q.put(("minibatch", (idx.numpy(), progress)))  # by value: no shared segment per step
-        loss, stats = local(shards[0])
-        weight = (shards[0].stop - shards[0].start) / len(idx)
-        (loss * weight).backward()
-        loss, stats = loss.detach() * weight, {k: v.detach() * weight for k, v in stats.items()}
+        loss, stats = weighted_backward(local, shards[0], len(idx))
         for rank, worker_stats in self._wait():
             self._add_grads(self.grads[rank - 1])
             loss = loss + worker_stats.pop("loss")
@@ -165,14 +158,13 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
                 continue
             idx, progress = payload
             idx = torch.from_numpy(idx)
-            mb = batch.index(idx)
-            adv = normalized_advantages(mb.advantages)
-            s = shard_slices(len(idx), n)[rank]
-            weight = (s.stop - s.start) / len(idx)
+            adv = normalized_advantages(batch.advantages[idx])  # over the whole minibatch
             for p in own:
                 p.grad = None
-            loss, stats = losses(mb.index(s), adv[s], progress)
-            (loss * weight).backward()
+            def shard_loss(s, batch=batch, idx=idx, adv=adv, progress=progress):
+                return losses(batch.index(idx[s]), adv[s], progress)
+
+            loss, stats = weighted_backward(shard_loss, shard_slices(len(idx), n)[rank], len(idx))
             offset = 0
             for p in own:
                 view = grads[offset:offset + p.numel()]
@@ -181,7 +173,7 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
                     view.zero_()
                 else:
                     view.copy_(p.grad.reshape(-1))
-            out = {k: float(v) * weight for k, v in stats.items()}  # floats: no shared segments
-            results.put((rank, "minibatch", {"loss": float(loss.detach()) * weight, **out}))
+            out = {k: float(v) for k, v in stats.items()}  # floats: no shared segments
+            results.put((rank, "minibatch", {"loss": float(loss), **out}))
     except Exception:  # noqa: BLE001 - reported to the trainer, which raises it
         results.put((rank, "error", traceback.format_exc()))

@@ -195,19 +195,18 @@ class Trainer:
             self.processes.set_batch(batch)
         for _ in range(cfg["epochs"]):
             for idx in batch.minibatch_indices(cfg["minibatch_size"], self.generator):
-                mb = batch.index(idx)
-                adv = normalized_advantages(mb.advantages)
+                adv = normalized_advantages(batch.advantages[idx])
                 self.opt_actor.zero_grad(set_to_none=True)
                 self.opt_critic.zero_grad(set_to_none=True)
-                # forward + backward of the actor and critic losses: in shards on worker threads,
-                # or split over the update processes
-                def local(s, mb=mb, adv=adv):
-                    return self.losses(mb.index(s), adv[s], progress)
+                # forward + backward of the actor and critic losses of shards of the minibatch (each
+                # indexed from the batch once): on worker threads, or over the update processes
+                def local(s, idx=idx, adv=adv):
+                    return self.losses(batch.index(idx[s]), adv[s], progress)
 
                 if self.processes is not None:
                     _, stats = self.processes(idx, progress, local)
                 else:
-                    _, stats = self.shards(local, mb.size)
+                    _, stats = self.shards(local, len(idx))
                 pi_loss, critic_loss = stats.pop("actor_loss"), stats.pop("critic_loss")
                 if not (torch.isfinite(pi_loss) and torch.isfinite(critic_loss)):
                     raise TrainingDiverged(f"non-finite loss at iteration {self.iteration + 1}: "
