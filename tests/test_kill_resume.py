@@ -128,3 +128,25 @@ def test_a_torn_last_log_line_is_dropped_on_resume(tmp_path):
     (tmp_path / "log.jsonl").write_text(f"{lines[0]}\nnot json\n{lines[1]}\n")
     with pytest.raises(ValueError, match=r"log\.jsonl:2: not a JSON record"):
         read_log(tmp_path)
+
+
+def test_sigterm_saves_the_last_iteration_and_exits_143(tmp_path, launch):
+    """SIGTERM (kill, a scheduler's stop) takes Ctrl-C's path: last.pt holds the last completed
+    iteration (the log's last record), the resume command is printed, the run resumes to its end."""
+    run_dir, out = tmp_path / "terminated", tmp_path / "train.out"
+    proc = launch([*TINY, f"hydra.run.dir={run_dir}"])
+    last, start = run_dir / "last.pt", time.monotonic()
+    while _mtime(last) is None:
+        assert proc.poll() is None, out.read_text()
+        assert time.monotonic() - start < TIMEOUT_S, "no checkpoint in time"
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(TIMEOUT_S) == 143, out.read_text()
+    text = out.read_text()
+    assert "terminated (SIGTERM): saved" in text and f"hepi train resume={run_dir}" in text, text
+    iteration = checkpoint.load(last)["counters"]["iteration"]
+    assert 1 <= iteration < ITERATIONS
+    frames = [r["frames"] for r in read_log(run_dir)]  # a record past last.pt is rewritten on resume
+    assert frames[:iteration] == [200 * (i + 1) for i in range(iteration)]
+    assert launch([f"resume={run_dir}"]).wait(TIMEOUT_S) == 0, out.read_text()
+    assert [r["frames"] for r in read_log(run_dir)] == [200 * (i + 1) for i in range(ITERATIONS)]

@@ -15,6 +15,7 @@ directory and the result).
 A sweep job whose run directory already holds last.pt (an experiment's sweep directory is fixed)
 resumes from it: re-running an interrupted sweep continues every run instead of restarting it,
 within the run's own max_minutes (summed over its invocations, unlike ``resume=``).
+Ctrl-C or SIGTERM saves last.pt and prints the resume command (exit code 130 / 143).
 Each job's exit code goes to <sweep dir>/jobs.jsonl, so the command's exit code covers jobs that
 ran in other processes (hydra/launcher=joblib, submitit_local, submitit_slurm).
 """
@@ -265,7 +266,7 @@ def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bo
 
 def _train(trainer) -> int:
     """Train a built trainer (unless it has nothing left to do); the exit code of ``run``."""
-    from hepi.rl.trainer import TrainingDiverged
+    from hepi.rl.trainer import Terminated, TrainingDiverged
 
     idle = _nothing_to_train(trainer)
     if idle:
@@ -280,9 +281,10 @@ def _train(trainer) -> int:
     except TrainingDiverged as exc:
         _say(f"hepi train: stopped: {exc}; the last good checkpoint is kept in {trainer.run_dir}", error=True)
         return 3
-    except KeyboardInterrupt:
-        _log.info("interrupted; continue with: hepi train resume=%s", shlex.quote(str(trainer.run_dir)))
-        return 130
+    except KeyboardInterrupt as stop:
+        how, code = ("terminated (SIGTERM)", 143) if isinstance(stop, Terminated) else ("interrupted", 130)
+        _log.info("%s; continue with: hepi train resume=%s", how, shlex.quote(str(trainer.run_dir)))
+        return code
     summary = {k: v for k, v in scalars.items() if k.startswith("eval/") or k == "train/return_mean"}
     _say("done: " + ", ".join(f"{k}={v:.4g}" for k, v in summary.items()))
     return 0

@@ -22,7 +22,11 @@ import json
 import math
 import os
 import shlex
+import signal
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +85,31 @@ class TrainingDiverged(RuntimeError):
     """A loss became NaN or infinite."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived while training (``kill``, a scheduler's stop): handled as Ctrl-C is."""
+
+
+@contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """While the block runs, SIGTERM raises :class:`Terminated` in the main thread (the handler
+    before it is restored afterwards); in other threads, which cannot take signals, nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    raised = False
+
+    def handler(signum, frame):
+        nonlocal raised
+        if not raised:  # once: a second SIGTERM must not cut the save of last.pt short
+            raised = True
+            raise Terminated(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _check_sizes(cfg: dict[str, Any], horizon: int) -> None:
@@ -307,7 +336,8 @@ class Trainer:
         scalars.
 
         A NaN loss stops the run (TrainingDiverged) and keeps the last good checkpoint; Ctrl-C
-        writes the state after the last completed iteration to last.pt and re-raises.
+        (KeyboardInterrupt) or SIGTERM (Terminated, a KeyboardInterrupt) writes the state after the
+        last completed iteration to last.pt and re-raises.
         """
         if self.run_dir is None:
             raise ValueError("run_dir is needed to train (checkpoints and logs)")
@@ -320,32 +350,34 @@ class Trainer:
         self.invocation_wall = 0.0
         scalars: dict[str, float] = {}
         bar = _Progress(self.show_progress, self.cfg["total_frames"], self.frames)
-        try:
-            while not self._finished():
-                scalars = self._iteration()
-                logger.log(self.frames, scalars)
-                self._snapshot = self.state_dict()
-                finished = self._finished()
-                if self.iteration % self.cfg["checkpoint_every"] == 0 or finished:
-                    self.save("last", self._snapshot)
-                if "eval/return_mean" in scalars and self._is_best(scalars):
-                    self.best_success = scalars["eval/success_rate"]
-                    self.best_return = scalars["eval/return_mean"]
-                    self._snapshot["counters"].update(best_success=self.best_success,
-                                                      best_return=self.best_return)
-                    self.save("best", self._snapshot)
-                    self.save("last", self._snapshot)
-                bar.update(self.frames, scalars)
-        except KeyboardInterrupt:
-            self.save("last", self._snapshot)
-            bar.close()  # print below the bar, on the real stdout: the command must not wrap
-            print(f"\ninterrupted: saved {self.run_dir / 'last.pt'} "
-                  f"(iteration {self._snapshot['counters']['iteration']}); continue with:\n"
-                  f"hepi train resume={shlex.quote(str(self.run_dir))}", flush=True)
-            raise
-        finally:
-            bar.close()
-            logger.close()
+        with _sigterm_interrupts():
+            try:
+                while not self._finished():
+                    scalars = self._iteration()
+                    logger.log(self.frames, scalars)
+                    self._snapshot = self.state_dict()
+                    finished = self._finished()
+                    if self.iteration % self.cfg["checkpoint_every"] == 0 or finished:
+                        self.save("last", self._snapshot)
+                    if "eval/return_mean" in scalars and self._is_best(scalars):
+                        self.best_success = scalars["eval/success_rate"]
+                        self.best_return = scalars["eval/return_mean"]
+                        self._snapshot["counters"].update(best_success=self.best_success,
+                                                          best_return=self.best_return)
+                        self.save("best", self._snapshot)
+                        self.save("last", self._snapshot)
+                    bar.update(self.frames, scalars)
+            except KeyboardInterrupt as stop:
+                self.save("last", self._snapshot)
+                bar.close()  # print below the bar, on the real stdout: the command must not wrap
+                how = "terminated (SIGTERM)" if isinstance(stop, Terminated) else "interrupted"
+                print(f"\n{how}: saved {self.run_dir / 'last.pt'} "
+                      f"(iteration {self._snapshot['counters']['iteration']}); continue with:\n"
+                      f"hepi train resume={shlex.quote(str(self.run_dir))}", flush=True)
+                raise
+            finally:
+                bar.close()
+                logger.close()
         return scalars
 
     def _is_best(self, scalars: dict[str, float]) -> bool:
