@@ -135,6 +135,22 @@ def test_resume_rejects_a_bad_max_minutes_in_one_line(trained, tmp_path, capsys)
     assert capsys.readouterr().err == "hepi train: max_minutes must be > 0 (or null); got -1.0\n"
 
 
+def test_resume_names_the_keys_to_override_for_the_trust_region(trained, tmp_path, capsys):
+    """trust_region.* was copied into algo.* when the run was composed: changing it on resume would
+    do nothing, so it is refused with the keys that do change the projection."""
+    run_dir = shutil.copytree(trained, tmp_path / "run")
+    assert train_cli.main([f"resume={run_dir}", "trust_region.cov_bound=0.01"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "trust_region.cov_bound was resolved into algo.*" in err
+    assert "algo.cov_bound" in err
+
+
+def test_resume_none_starts_a_new_run(tmp_path, capsys):
+    """resume=None (as Hydra spells null on the command line) is not a run directory."""
+    assert train_cli.main([*TINY, "resume=None", f"hydra.run.dir={tmp_path / 'new'}"]) == 0
+    assert (tmp_path / "new" / "last.pt").is_file() and "resuming" not in capsys.readouterr().out
+
+
 def _corrupt(path: Path, how: str) -> None:
     """Spoil a checkpoint: cut to half its bytes, overwrite with random bytes, or save a bare tensor."""
     data = path.read_bytes()

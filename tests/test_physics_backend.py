@@ -111,7 +111,7 @@ def test_trainer_on_mujoco_warp(tmp_path, tiny_train_config):
                       progress=False)
     assert isinstance(trainer.task.batch, WarpBatch)
     trainer.train()
-    assert trainer.frames == 800 and isinstance(trainer._eval_task[1].batch, WarpBatch)
+    assert trainer.frames == 800 and isinstance(trainer._eval_task.batch, WarpBatch)
     assert (tmp_path / "best.pt").is_file()
 
 

@@ -89,13 +89,15 @@ def test_a_run_still_training_is_counted_and_named(tmp_path):
     assert f"3 runs from 4 paths under {tmp_path.resolve()}" in (out / "index.md").read_text()
 
 
-def test_final_scores_from_eval_json_say_so(tmp_path):
+@pytest.mark.parametrize("task", ["rigid-sliding", "rope-closing"])  # with and without `resolution`
+def test_final_scores_from_eval_json_say_so(tmp_path, task):
     for seed in range(3):
-        _fake_eval(_fake_run(tmp_path, "rigid-sliding", "hepi", seed, [(-5.0, 0.0)]), {}, -1.0 - seed)
+        _fake_eval(_fake_run(tmp_path, task, "hepi", seed, [(-5.0, 0.0)]), {}, -1.0 - seed)
     out = tmp_path / "report"
     assert report.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
     (cell,) = json.loads((out / "summary.json").read_text())["cells"]
     assert cell["return"][0] == -2.0 and cell["source"] == "eval.json (best.pt, 100 scenes)"
+    assert not (out / "robustness.md").exists()  # eval.json alone: no noise, no other resolution
     assert report.main([str(tmp_path), "--out", str(out), "--reps", "100", "--final", "log"]) == 0
     (cell,) = json.loads((out / "summary.json").read_text())["cells"]
     assert cell["return"][0] == -5.0 and cell["source"].startswith("last training evaluation")
@@ -189,6 +191,20 @@ def test_generalization_of_a_sweep_in_progress_leaves_its_training_runs_out(tmp_
     OmegaConf.save(cfg, runs[2] / "config.yaml")
     assert report.main([str(tmp_path), "--out", str(out), "--reps", "100", "--final", "log"]) == 2
     assert "1 of 3 finished runs have no evaluation on unseen shapes" in capsys.readouterr().err
+
+
+def test_curves_pair_the_evaluations_every_seed_made():
+    """A seed cut off by its budget evaluates last at frames of its own: the curve keeps the frame
+    counts all seeds share, each seed's value at them (not the n-th evaluation of each)."""
+    def run(frames, values):
+        curve = np.array([frames, values], dtype=float).T
+        return {"curve": {"return": curve}, "minutes": np.array(frames, dtype=float) / 1000}
+
+    runs = [run([1000, 2000, 3000, 3400], [1, 2, 3, 4]), run([1000, 2000, 2600], [5, 6, 7]),
+            run([1000, 2000, 3000], [8, 9, 10])]
+    frames, minutes, values = report.shared_points(runs, "return")
+    assert frames.tolist() == [1000, 2000] and values.tolist() == [[1, 2], [5, 6], [8, 9]]
+    assert minutes.tolist() == [[1, 2], [1, 2], [1, 2]]
 
 
 def test_iqm_and_ci_by_hand():

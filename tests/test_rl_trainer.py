@@ -217,6 +217,10 @@ def test_an_update_process_ends_when_its_trainer_is_killed():
 def test_update_processes_name_what_they_cannot_serve(tiny_train_config):
     with pytest.raises(ValueError, match="choose one way to split"):
         Trainer(tiny_train_config(processes=2, shards=2), progress=False)
+    with pytest.raises(ValueError, match="minibatch_size must be >= 3 .* got 2"):  # a shard would be empty
+        Trainer(tiny_train_config(processes=3, minibatch_size=2), progress=False)
+    with pytest.raises(ValueError, match="minibatch_size must be >= 2 .* got 1"):  # no advantage std
+        Trainer(tiny_train_config(minibatch_size=1), progress=False)
 
 
 def test_keep_freed_memory_reports_whether_glibc_took_the_settings():

@@ -31,8 +31,6 @@ from hepi.rl.checkpoint import CHECKPOINTS, CorruptCheckpoint, PolicyCheckpoint,
 from hepi.rl.episodes import run_episodes
 from hepi.tasks.registry import task_class
 
-EVAL_SEED = 1_000_003  # default seed of the fixed evaluation scenes
-
 
 def open_run(prog: str, run_dir: Path, which: str) -> PolicyCheckpoint | None:
     """The run's policy for a command line ``prog``, or None after one line on stderr saying what

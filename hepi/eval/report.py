@@ -225,10 +225,10 @@ def _save(fig, path: Path) -> Path:
     return path.with_suffix(".png")
 
 
-def plot_bars(entries: list[dict], out: Path, name: str, group: str = "task") -> list[Path]:
-    """One figure per metric: a panel per ``group`` value, a bar per method with its 95% CI."""
+def plot_bars(entries: list[dict], out: Path, name: str) -> list[Path]:
+    """One figure per metric: a panel per task, a bar per method with its 95% CI."""
     plt = _pyplot()
-    groups = sorted({e[group] for e in entries})
+    groups = sorted({e["task"] for e in entries})
     methods = sorted({e["method"] for e in entries})
     colors = {m: plt.cm.tab10(i % 10) for i, m in enumerate(methods)}
     written = []
@@ -237,7 +237,7 @@ def plot_bars(entries: list[dict], out: Path, name: str, group: str = "task") ->
         rows = -(-len(groups) // cols)
         fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols + 1.5, 3.0 * rows), squeeze=False)
         for ax, g in zip(axes.flat, groups, strict=False):
-            es = [e for e in entries if e[group] == g]
+            es = [e for e in entries if e["task"] == g]
             est = np.array([e[m][0] for e in es])
             err = np.array([[e[m][0] - e[m][1], e[m][2] - e[m][0]] for e in es]).T
             ax.bar(range(len(es)), est, yerr=err, capsize=3, color=[colors[e["method"]] for e in es])
@@ -251,25 +251,35 @@ def plot_bars(entries: list[dict], out: Path, name: str, group: str = "task") ->
     return written
 
 
-def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames") -> list[Path]:
+def shared_points(runs: list[dict], metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The evaluations every run made at the same frame count (runs cut off by a wall-clock budget
+    evaluate last at frames of their own) -> frames [P], minutes [seeds, P], values [seeds, P]."""
+    curves = [(r["curve"][metric], r["minutes"]) for r in runs if len(r["curve"][metric])]
+    frames = np.array(sorted(set.intersection(*(set(c[:, 0]) for c, _ in curves))))
+    rows = [np.searchsorted(c[:, 0], frames) for c, _ in curves]  # frames are ascending in a log
+    minutes = np.stack([t[i] for (_, t), i in zip(curves, rows, strict=True)])
+    values = np.stack([c[i, 1] for (c, _), i in zip(curves, rows, strict=True)])
+    return frames, minutes, values
+
+
+def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames",
+                reps: int = 2000) -> list[Path]:
     """One figure per task and metric: per method the IQM over seeds with its 95% bootstrap band
-    (seeds resampled), against frames or the run's wall-clock minutes (``x="time"``)."""
+    (seeds resampled, ``reps`` replicates) at the frames every seed evaluated at, against frames or
+    the seeds' median wall-clock minutes there (``x="time"``)."""
     plt = _pyplot()
     written = []
     for task in sorted({key[0] for key in cells}):
         for m in METRICS:
             fig, ax = plt.subplots(figsize=(5, 3.5))
             for key, rs in cells.items():
-                curves = [np.stack([r["curve"][m][:, 0] if x == "frames" else r["minutes"],
-                                    r["curve"][m][:, 1]], 1) for r in rs if len(r["curve"][m])]
-                if key[0] != task or not curves:
+                if key[0] != task or not any(len(r["curve"][m]) for r in rs):
                     continue
-                n = min(len(c) for c in curves)
-                xs = curves[0][:n, 0]  # x of the first seed (equal frames across seeds)
-                ys = np.stack([c[:n, 1] for c in curves])  # [seeds, points]
-                ax.plot(xs, iqm(ys, axis=0), label=f"{label(rs[0])} ({len(curves)} seeds)")
-                if len(curves) > 1:
-                    ax.fill_between(xs, *bootstrap_band(ys), alpha=0.2)
+                frames, minutes, ys = shared_points(rs, m)  # ys [seeds, points]
+                xs = frames if x == "frames" else np.median(minutes, axis=0)
+                ax.plot(xs, iqm(ys, axis=0), label=f"{label(rs[0])} ({len(ys)} seeds)")
+                if len(ys) > 1:
+                    ax.fill_between(xs, *bootstrap_band(ys, reps=reps), alpha=0.2)
             ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
             ax.set_ylabel(f"evaluation {m} (IQM, 95% CI)")
             ax.set_title(task)
@@ -357,11 +367,16 @@ def plot_generalization(entries: list[dict], out: Path) -> list[Path]:
     return written
 
 
+def _resolution(run: dict) -> str:
+    """The run's object resolution ("low" | "high"), or "-" for a task without that option."""
+    return run["options"].get("resolution", "-")
+
+
 def _robustness_point(run: dict, e: dict) -> tuple[str, float, float] | None:
     changes = e.get("changes", {})
     if not set(changes) <= ROBUSTNESS_KEYS:
         return None
-    return (changes.get("resolution", run["options"].get("resolution", "-")),
+    return (changes.get("resolution", _resolution(run)),
             float(changes.get("noise-pos", 0.0)), float(changes.get("noise-vel", 0.0)))
 
 
@@ -378,7 +393,7 @@ def robustness(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Pat
                 p = _robustness_point(r, e)
                 if p is not None:
                     points[p].append(e)
-        if not any(p[1] or p[2] or p[0] != rs[0]["options"].get("resolution") for p in points):
+        if not any(p[1] or p[2] or p[0] != _resolution(rs[0]) for p in points):
             continue
         grid = {}
         for p, es in sorted(points.items()):
@@ -486,7 +501,7 @@ def main(argv: list[str] | None = None) -> int:
         files += plot_bars(summary["cells"], args.out, "final")
         files += generalization(cells, args.out, args.reps)
         files += robustness(cells, args.out, args.reps)
-        files += plot_curves(cells, args.out, x=args.x)
+        files += plot_curves(cells, args.out, x=args.x, reps=args.reps)
     except ReportError as exc:
         print(f"hepi report: {exc}", file=sys.stderr)
         return 2

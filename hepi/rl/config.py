@@ -108,7 +108,8 @@ class TrainConfig:
     total_frames: int = _positive(20_000_000)
     """Env steps of all envs to train for."""
     max_minutes: float | None = field(default=None, metadata={"gt": 0})
-    """Wall-clock budget of this invocation, training + evaluation (a resume gets it afresh); null: none."""
+    """Wall-clock budget of this invocation, training + evaluation (``resume=`` gets it afresh; a
+    resumed sweep job's is its run's, summed over invocations); null: none."""
     epochs: int = _positive(5)
     """Passes over each batch."""
     minibatch_size: int = _positive(1000)
@@ -133,7 +134,8 @@ class TrainConfig:
     lam: float = field(default=0.95, metadata={"min": 0, "max": 1})
     """GAE lambda."""
     trust_region: TrustRegionConfig = field(default_factory=TrustRegionConfig)
-    """TRPL's per-task projection settings (read by algo=trpl)."""
+    """TRPL's per-task projection settings: configs/algo/trpl.yaml's mean_bound, cov_bound and
+    trust_region_coef refer to them when the config is composed (from Python, set ``algo``'s own keys)."""
     critic: dict[str, Any] = field(default_factory=lambda: {"hidden": 64})
     """DeepSets critic options: hidden, z_features (hepi.nn.make_critic)."""
     normalizer: NormalizerConfig = field(default_factory=NormalizerConfig)

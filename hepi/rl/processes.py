@@ -82,7 +82,7 @@ class UpdateProcesses:
         for q in self.commands:
             q.put(("minibatch", (idx.numpy(), progress)))  # by value: no shared segment per step
         loss, stats = weighted_backward(local, shards[0], len(idx))
-        for rank, worker_stats in self._wait():
+        for rank, worker_stats in sorted(self._wait(), key=lambda r: r[0]):  # a fixed order of sums
             self._add_grads(self.grads[rank - 1])
             loss = loss + worker_stats.pop("loss")
             stats = {k: v + worker_stats[k] for k, v in stats.items()}  # tensor + float

@@ -147,6 +147,10 @@ def _resume_overrides(overrides: list[str]) -> dict:
     if bad:
         raise ValueError(f"resume: cannot change {', '.join(bad)} of an existing run; "
                          f"override plain keys only (e.g. total_frames=...)")
+    resolved = [k for k in keys if k.split(".")[0] == "trust_region"]
+    if resolved:  # configs/algo/trpl.yaml copied them into algo.* when the run was composed
+        raise ValueError(f"resume: {', '.join(resolved)} was resolved into algo.* when the run started; "
+                         "override algo.mean_bound, algo.cov_bound or algo.trust_region_coef instead")
     kept = [o.lstrip("+") for o, k in zip(overrides, keys, strict=True) if k != "resume"]
     return OmegaConf.to_container(OmegaConf.from_dotlist(kept))
 
@@ -243,14 +247,14 @@ def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bo
     run_dir = Path(run_dir)
     _log.info("hepi train %s", " ".join(shlex.quote(o) for o in overrides))
     try:
-        if cfg.resume:
+        if _resuming(cfg.resume):
             trainer = _resume(cfg, overrides, progress)
         elif sweep_job and (run_dir / "last.pt").is_file():
             trainer = _resume_job(cfg, run_dir, progress)
         else:
             trainer = Trainer(OmegaConf.to_container(cfg, resolve=True), run_dir=run_dir, progress=progress)
     except (ValueError, FileNotFoundError) as exc:
-        if not cfg.resume:
+        if not _resuming(cfg.resume):
             _discard(run_dir)
         _say(f"hepi train: {exc}", error=True)
         return 2

@@ -71,8 +71,8 @@ def keep_freed_memory() -> bool:
 
     Large tensors are then carved from pages the process already touched, with no page faults
     (about 5% of HEPi's forward+backward here, docs/RESULTS.md); the resident size stays at its
-    peak. Returns False where the C library is not glibc. Opt-in: the trainer calls it when the
-    config's ``keep_freed_memory`` is set, and so does the network benchmark.
+    peak. Returns False where the C library is not glibc. The trainer calls it when the config's
+    ``keep_freed_memory`` is set (the default), and so does the network benchmark.
     """
     try:
         libc = ctypes.CDLL("libc.so.6")
@@ -118,6 +118,11 @@ def _check_sizes(cfg: dict[str, Any], horizon: int) -> None:
         raise ValueError(f"rollout_steps must be a multiple of the task's horizon {horizon}; "
                          f"got {cfg['rollout_steps']}")
     frames = cfg["num_envs"] * cfg["rollout_steps"]
+    smallest = max(2, cfg["processes"])
+    if cfg["minibatch_size"] < smallest:
+        raise ValueError(f"minibatch_size must be >= {smallest} (advantages are normalized over a "
+                         f"minibatch; each of the {cfg['processes']} process(es) takes a shard of it); "
+                         f"got {cfg['minibatch_size']}")
     if cfg["minibatch_size"] > frames:
         raise ValueError(f"minibatch_size must be <= num_envs * rollout_steps = {frames}; "
                          f"got {cfg['minibatch_size']}")
@@ -208,7 +213,8 @@ class Trainer:
         stats = {"train/instabilities": float(instabilities)}
         if done_returns:
             rets = torch.cat(done_returns)
-            stats.update({"train/return_mean": rets.mean().item(), "train/return_std": rets.std().item(),
+            stats.update({"train/return_mean": rets.mean().item(),
+                          "train/return_std": rets.std(unbiased=False).item(),  # as evaluation's
                           "train/success_rate": torch.cat(successes).mean().item()})
             stats.update({f"train/term/{k}": torch.cat(v).mean().item() for k, v in term_means.items()})
         return batch, stats
@@ -255,17 +261,13 @@ class Trainer:
         return norm.detach()
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, num_envs: int | None = None, seed: int | None = None) -> dict[str, float]:
-        """Mean-action episodes on the fixed evaluation scenes (cfg["eval"], or the arguments)."""
-        ev = self.cfg["eval"]
-        num_envs = num_envs or ev["num_envs"]
-        seed = ev["seed"] if seed is None else seed
-        key = (num_envs, seed)
-        if self._eval_task is None or self._eval_task[0] != key:
-            opts = self.cfg["task"]["options"]
-            self._eval_task = (key, hepi.make(self.cfg["task"]["id"], num_envs, seed=seed, **self.physics,
-                                              **opts))
-        return run_episodes(self._eval_task[1], self.policy, self.normalizer, str(self.device))
+    def evaluate(self) -> dict[str, float]:
+        """Mean-action episodes on the fixed evaluation scenes (cfg["eval"]: num_envs, seed)."""
+        if self._eval_task is None:
+            ev, task = self.cfg["eval"], self.cfg["task"]
+            self._eval_task = hepi.make(task["id"], ev["num_envs"], seed=ev["seed"], **self.physics,
+                                        **task["options"])
+        return run_episodes(self._eval_task, self.policy, self.normalizer, str(self.device))
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:

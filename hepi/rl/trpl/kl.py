@@ -12,7 +12,8 @@ rho = Sigma_old / Sigma (per dimension), and
 rises monotonically from g(0) = 0 to g(1) = cov part, so bisection on [0, 1] brackets the
 root; Newton steps polish it. The root is differentiated implicitly:
     dt/drho_i = -(dg/drho_i) / (dg/dt) = -t (rho_i - 1) / u_i^2 / sum_j (rho_j - 1)^2 / u_j^2.
-Everything runs in float64 torch, batched over states, on any device.
+The covariance projection (root, implicit gradient) runs in float64, the mean projection in the
+inputs' dtype; both batched over states, on any device.
 """
 
 from __future__ import annotations
