@@ -56,7 +56,7 @@ def test_report_tables_figures_and_index(tmp_path):
     assert est == np.float64(stats.trim_mean(finals["hepi"], 0.25)).item() and low <= est <= high
     assert cell["source"] == "last training evaluation in log.jsonl (final policy, 50 scenes)"
     (overall,) = [o for o in summary["overall"] if o["method"] == "transformer + trpl"]
-    assert overall["seeds_per_task"] == 5
+    assert overall["seeds_per_task"] == 5 and overall["left_out"] == {}
     assert (out / "curves-rigid-sliding-return.png").stat().st_size > 1000
     assert (out / "final-return.png").is_file() and (out / "final-success.pdf").is_file()
     table = (out / "final.md").read_text()
@@ -171,6 +171,20 @@ def test_generalization_table_and_robustness_heat_map(tmp_path):
     assert "| rigid-pushing | hepi + trpl | high | 0.01 | 0.0 | 2 | -3.500 [" in rob
     assert (out / "robustness-rigid-pushing-hepi-trpl.png").stat().st_size > 5000
     assert "(robustness.md)" in (out / "index.md").read_text()
+
+
+def test_the_overall_score_names_the_runs_it_leaves_out(tmp_path):
+    """The stratified bootstrap pairs as many runs per task as the task with the fewest has."""
+    for task, seeds in (("rigid-sliding", 3), ("rope-closing", 2)):
+        for seed in range(seeds):
+            _fake_run(tmp_path, task, "hepi", seed, [(-3.0, 0.2)])
+    out = tmp_path / "report"
+    assert report.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
+    (overall,) = json.loads((out / "summary.json").read_text())["overall"]
+    assert overall["seeds_per_task"] == 2 and overall["left_out"] == {"rigid-sliding": 1}
+    index = (out / "index.md").read_text()
+    assert "Overall score of hepi + trpl: 2 runs per task" in index
+    assert "runs left out of it: rigid-sliding 1" in index
 
 
 def test_generalization_of_a_sweep_in_progress_leaves_its_training_runs_out(tmp_path, capsys):

@@ -180,8 +180,9 @@ def summarize(cells: dict[tuple, list[dict]], reps: int = 2000) -> dict:
         methods[label(rs[0])][task] = rs
     overall = []
     for method, tasks in sorted(methods.items()):
-        n = min(len(v) for v in tasks.values())
-        entry = {"method": method, "tasks": sorted(tasks), "seeds_per_task": n}
+        n = min(len(v) for v in tasks.values())  # the stratified bootstrap pairs n runs per task
+        entry = {"method": method, "tasks": sorted(tasks), "seeds_per_task": n,
+                 "left_out": {t: len(v) - n for t, v in sorted(tasks.items()) if len(v) > n}}
         for m in METRICS:
             scores = np.array([[t[i]["final"][m] for t in tasks.values()] for i in range(n)])
             entry[m] = list(stratified_bootstrap_ci(scores, reps=reps))
@@ -453,6 +454,11 @@ def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: 
         lines += [f"**{n} run{' has' if n == 1 else 's have'} not finished training** (scores not final; "
                   "final.md, column `unfinished`):", ""]
         lines += [f"- {r['dir']}: {r['frames']} of {r['total_frames']} frames" for r in unfinished] + [""]
+    for o in summary["overall"]:
+        if o["left_out"]:
+            extra = ", ".join(f"{t} {k}" for t, k in o["left_out"].items())
+            lines += [f"Overall score of {o['method']}: {o['seeds_per_task']} runs per task (the first by "
+                      f"directory name); runs left out of it: {extra} (final.md has them all).", ""]
     captions = {"final": "final scores per task and method", "overall": "per method over its tasks",
                 "generalization": "trained shapes against unseen shapes",
                 "robustness": "return under position x velocity noise, per resolution"}
