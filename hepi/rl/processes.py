@@ -41,6 +41,11 @@ def parameters(policy: torch.nn.Module, critic: torch.nn.Module) -> list[torch.n
     return [*policy.parameters(), *critic.parameters()]
 
 
+def flat_views(flat: Tensor, params: list[Tensor]) -> list[Tensor]:
+    """Views of the flat gradient buffer [sum numel] shaped like each of ``params``, in order."""
+    return [g.view_as(p) for g, p in zip(flat.split([p.numel() for p in params]), params, strict=True)]
+
+
 class UpdateProcesses:
     """``processes - 1`` worker processes that compute the later shards of every minibatch.
 
@@ -89,10 +94,7 @@ class UpdateProcesses:
         return loss, stats
 
     def _add_grads(self, flat: Tensor) -> None:
-        offset = 0
-        for p in self.params:
-            g = flat[offset:offset + p.numel()].view_as(p)
-            offset += p.numel()
+        for p, g in zip(self.params, flat_views(flat, self.params), strict=True):
             if p.grad is None:
                 p.grad = g.clone()
             else:
@@ -165,14 +167,11 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
                 return losses(batch.index(idx[s]), adv[s], progress)
 
             loss, stats = weighted_backward(shard_loss, shard_slices(len(idx), n)[rank], len(idx))
-            offset = 0
-            for p in own:
-                view = grads[offset:offset + p.numel()]
-                offset += p.numel()
+            for p, view in zip(own, flat_views(grads, own), strict=True):
                 if p.grad is None:
                     view.zero_()
                 else:
-                    view.copy_(p.grad.reshape(-1))
+                    view.copy_(p.grad)
             out = {k: float(v) for k, v in stats.items()}  # floats: no shared segments
             results.put((rank, "minibatch", {"loss": float(loss), **out}))
     except Exception:  # noqa: BLE001 - reported to the trainer, which raises it

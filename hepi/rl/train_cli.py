@@ -246,15 +246,16 @@ def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bo
 
     run_dir = Path(run_dir)
     _log.info("hepi train %s", " ".join(shlex.quote(o) for o in overrides))
+    resuming = _resuming(cfg.resume)
     try:
-        if _resuming(cfg.resume):
+        if resuming:
             trainer = _resume(cfg, overrides, progress)
         elif sweep_job and (run_dir / "last.pt").is_file():
             trainer = _resume_job(cfg, run_dir, progress)
         else:
             trainer = Trainer(OmegaConf.to_container(cfg, resolve=True), run_dir=run_dir, progress=progress)
     except (ValueError, FileNotFoundError) as exc:
-        if not _resuming(cfg.resume):
+        if not resuming:
             _discard(run_dir)
         _say(f"hepi train: {exc}", error=True)
         return 2
@@ -270,7 +271,7 @@ def run(cfg: DictConfig, run_dir: str | Path, overrides: list[str], progress: bo
 
 def _train(trainer) -> int:
     """Train a built trainer (unless it has nothing left to do); the exit code of ``run``."""
-    from hepi.rl.trainer import Terminated, TrainingDiverged
+    from hepi.rl.trainer import TrainingDiverged, how_stopped
 
     idle = _nothing_to_train(trainer)
     if idle:
@@ -286,7 +287,7 @@ def _train(trainer) -> int:
         _say(f"hepi train: stopped: {exc}; the last good checkpoint is kept in {trainer.run_dir}", error=True)
         return 3
     except KeyboardInterrupt as stop:
-        how, code = ("terminated (SIGTERM)", 143) if isinstance(stop, Terminated) else ("interrupted", 130)
+        how, code = how_stopped(stop)
         _log.info("%s; continue with: hepi train resume=%s", how, shlex.quote(str(trainer.run_dir)))
         return code
     summary = {k: v for k, v in scalars.items() if k.startswith("eval/") or k == "train/return_mean"}

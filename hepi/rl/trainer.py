@@ -89,6 +89,11 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM arrived while training (``kill``, a scheduler's stop): handled as Ctrl-C is."""
 
 
+def how_stopped(stop: KeyboardInterrupt) -> tuple[str, int]:
+    """What stopped a run, in words, and the exit code of ``hepi train`` for it (128 + signal)."""
+    return ("terminated (SIGTERM)", 143) if isinstance(stop, Terminated) else ("interrupted", 130)
+
+
 @contextmanager
 def _sigterm_interrupts() -> Iterator[None]:
     """While the block runs, SIGTERM raises :class:`Terminated` in the main thread (the handler
@@ -372,8 +377,7 @@ class Trainer:
             except KeyboardInterrupt as stop:
                 self.save("last", self._snapshot)
                 bar.close()  # print below the bar, on the real stdout: the command must not wrap
-                how = "terminated (SIGTERM)" if isinstance(stop, Terminated) else "interrupted"
-                print(f"\n{how}: saved {self.run_dir / 'last.pt'} "
+                print(f"\n{how_stopped(stop)[0]}: saved {self.run_dir / 'last.pt'} "
                       f"(iteration {self._snapshot['counters']['iteration']}); continue with:\n"
                       f"hepi train resume={shlex.quote(str(self.run_dir))}", flush=True)
                 raise
