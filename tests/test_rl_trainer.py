@@ -9,7 +9,6 @@ import signal
 import subprocess
 import sys
 import time
-from types import SimpleNamespace
 
 import pytest
 import torch
@@ -155,14 +154,6 @@ def test_cli_train_then_resume(tmp_path):
     assert [r["frames"] for r in read_log(run_dir)] == [300, 600]
     with pytest.raises(SystemExit):  # bad group value on a resume: Hydra lists the choices
         train_cli.main([f"resume={run_dir}", "algo=sgd"])
-
-
-def test_best_checkpoint_prefers_success_then_return():
-    best = SimpleNamespace(best_success=0.5, best_return=-1.0)
-    assert Trainer._is_best(best, {"eval/success_rate": 0.6, "eval/return_mean": -3.0})
-    assert not Trainer._is_best(best, {"eval/success_rate": 0.4, "eval/return_mean": -0.1})
-    assert Trainer._is_best(best, {"eval/success_rate": 0.5, "eval/return_mean": -0.9})
-    assert not Trainer._is_best(best, {"eval/success_rate": 0.5, "eval/return_mean": -1.0})
 
 
 def test_sharded_updates_match_unsharded_ones(full_run, tmp_path):

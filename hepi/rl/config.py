@@ -73,6 +73,14 @@ class EvalConfig:
     """Fixed evaluation scenes (mean action, one episode each)."""
     seed: int = 1000003
     """Seed of the evaluation scenes (the same for every run)."""
+    finalists: int = field(default=0, metadata={"min": 0})
+    """Checkpoints of this many best evaluations kept (``finalists/``) and, when the run ends,
+    scored with the final policy on ``final_num_envs`` scenes of ``final_seed``: the best becomes
+    best.pt (hepi.rl.selection). 0: best.pt is the best evaluation's checkpoint."""
+    final_num_envs: int = _positive(64)
+    """Scenes of the final selection (one mean-action episode each)."""
+    final_seed: int = 2000003
+    """Seed of the final selection's scenes: neither the evaluations' nor ``hepi eval``'s."""
 
 
 @dataclass

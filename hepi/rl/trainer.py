@@ -6,8 +6,9 @@ The configuration is a dict (from Hydra, see ``configs/``, or partial from Pytho
 of :class:`hepi.rl.config.TrainConfig`, which fills in and checks the rest. A run lives in one
 directory: ``config.yaml``, ``task.json`` (the task's resolved options - features, shapes, yaw
 rule, ... with the code's defaults filled in - and its feature names: what the benchmark was),
-``last.pt`` (resumable), ``best.pt`` (best evaluation success rate, ties broken by return),
-``log.jsonl``, ``tb/``.
+``last.pt`` (resumable), ``best.pt`` (best evaluation success rate, ties broken by return; with
+``eval.finalists`` the best of a final, larger selection: :mod:`hepi.rl.selection`, which writes
+``finalists/`` and ``selection.json``), ``log.jsonl``, ``tb/``.
 
 Each iteration collects ``rollout_steps`` (a multiple of the horizon) steps of ``num_envs`` envs,
 so iterations end at episode boundaries, where the task has just drawn new scenes. The
@@ -47,6 +48,7 @@ from hepi.rl.losses import Losses, make_objective, normalized_advantages
 from hepi.rl.normalize import VecNormalizer
 from hepi.rl.processes import UpdateProcesses
 from hepi.rl.rollout import Batch, Rollout
+from hepi.rl.selection import Finalists, rescore, score
 
 _M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc mallopt parameters
 
@@ -170,6 +172,7 @@ class Trainer:
         # own budget); a resumed sweep job sets the run's wall (its budget is the whole run's)
         self.budget_spent_s = 0.0
         self.best_success, self.best_return = -math.inf, -math.inf
+        self.finalists = Finalists(cfg["eval"]["finalists"])
         self._eval_task = None
         self.obs: Graph = self.task.reset()
         self._snapshot: dict | None = None
@@ -286,7 +289,7 @@ class Trainer:
             "opt_critic": self.opt_critic.state_dict(),
             "counters": {"iteration": self.iteration, "frames": self.frames, "elapsed": self.elapsed,
                          "wall": self.wall, "best_return": self.best_return,
-                         "best_success": self.best_success},
+                         "best_success": self.best_success, "finalists": self.finalists.records},
             "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state()},
         })
         state["task"] = checkpoint.to_tensors(self.task.get_state())  # get_state copies already
@@ -304,6 +307,7 @@ class Trainer:
         self.elapsed, self.wall = c["elapsed"], c["wall"]
         self.best_return = c["best_return"]
         self.best_success = c["best_success"]
+        self.finalists.records = list(c.get("finalists", []))  # checkpoints before finalists: none
         checkpoint.set_global_rng_state(state["rng"]["global"])
         self.generator.set_state(state["rng"]["sampler"])
         self.obs = self.task.set_state(checkpoint.to_arrays(state["task"]))  # the scenes in progress
@@ -366,14 +370,12 @@ class Trainer:
                     finished = self._finished()
                     if self.iteration % self.cfg["checkpoint_every"] == 0 or finished:
                         self.save("last", self._snapshot)
-                    if "eval/return_mean" in scalars and self._is_best(scalars):
-                        self.best_success = scalars["eval/success_rate"]
-                        self.best_return = scalars["eval/return_mean"]
-                        self._snapshot["counters"].update(best_success=self.best_success,
-                                                          best_return=self.best_return)
-                        self.save("best", self._snapshot)
-                        self.save("last", self._snapshot)
+                    if "eval/return_mean" in scalars:
+                        self._keep_evaluated(scalars)
                     bar.update(self.frames, scalars)
+                if self.finalists.k:
+                    bar.close()
+                    self._select_best(scalars)
             except KeyboardInterrupt as stop:
                 self.save("last", self._snapshot)
                 bar.close()  # print below the bar, on the real stdout: the command must not wrap
@@ -386,10 +388,50 @@ class Trainer:
                 logger.close()
         return scalars
 
-    def _is_best(self, scalars: dict[str, float]) -> bool:
-        """Whether this evaluation beats the best so far: higher success rate, then higher return."""
-        score = (scalars["eval/success_rate"], scalars["eval/return_mean"])
-        return score > (self.best_success, self.best_return)
+    def _keep_evaluated(self, scalars: dict[str, float]) -> None:
+        """After an evaluation: best.pt if it beats the best so far (higher success rate, then higher
+        return), the finalists if it is among their best; last.pt with the new counters."""
+        evaluation = {k: scalars[f"eval/{k}"] for k in ("success_rate", "return_mean")}
+        is_best = score(evaluation) > (self.best_success, self.best_return)
+        if is_best:
+            self.best_success, self.best_return = score(evaluation)
+        if self.finalists.k:
+            self.finalists.offer(self.run_dir / "finalists", evaluation, self._snapshot)
+        self._snapshot["counters"].update(best_success=self.best_success, best_return=self.best_return,
+                                          finalists=list(self.finalists.records))
+        if is_best:
+            self.save("best", self._snapshot)
+        self.save("last", self._snapshot)
+
+    def _select_best(self, scalars: dict[str, float]) -> None:
+        """The final selection (hepi.rl.selection): the finalists and the final policy scored on
+        ``eval.final_num_envs`` scenes of ``eval.final_seed``; the best -> best.pt, every score ->
+        selection.json. ``scalars``: the last iteration's (its evaluation is the final policy's)."""
+        start = time.perf_counter()
+        ev, task_cfg = self.cfg["eval"], self.cfg["task"]
+        candidates = self.finalists.states(self.run_dir / "finalists")
+        if all(r["iteration"] != self.iteration for r, _ in candidates):
+            final = {"iteration": self.iteration, "frames": self.frames,
+                     "success_rate": scalars["eval/success_rate"], "return_mean": scalars["eval/return_mean"]}
+            candidates.append((final, self._snapshot))
+        scenes = ev["final_num_envs"]
+        print(f"selecting best.pt: {len(candidates)} checkpoints, {scenes} scenes each (seed "
+              f"{ev['final_seed']})", flush=True)
+        task = hepi.make(task_cfg["id"], scenes, seed=ev["final_seed"], **self.physics, **task_cfg["options"])
+        best, rows = rescore(candidates, task, copy.deepcopy(self.policy), copy.deepcopy(self.normalizer),
+                             str(self.device))
+        chosen = candidates[best][1]
+        chosen["counters"]["selected"] = rows[best]
+        self.save("best", chosen)
+        seconds = time.perf_counter() - start
+        _write(self.run_dir / "selection.json", json.dumps(
+            {"num_envs": scenes, "seed": ev["final_seed"], "seconds": seconds, "chosen": best,
+             "candidates": rows}, indent=2) + "\n")
+        for i, row in enumerate(rows):
+            print(f"  {'*' if i == best else ' '} iteration {row['iteration']:>5} ({_count(row['frames'])} "
+                  f"frames): evaluation {row['success_rate']:.0%}, selection {row['final_success_rate']:.0%} "
+                  f"return {row['final_return_mean']:.3g}", flush=True)
+        print(f"best.pt = iteration {rows[best]['iteration']} ({seconds:.0f} s)", flush=True)
 
     def _finished(self, running_s: float = 0.0) -> bool:
         """True once total_frames are done or the budget max_minutes (if set) is spent: the
