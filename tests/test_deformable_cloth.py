@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 import torch
 
 import hepi
 from hepi.tasks import cloth_hanging as ch
-from hepi.tasks.rotations import euler_to_matrix
+from hepi.tasks.rotations import euler_to_matrix, matrix_to_quat
 
 torch.set_num_threads(1)
 
@@ -32,6 +33,24 @@ def rigid_pose(task, env: int, rot: np.ndarray, hole_to: np.ndarray) -> np.ndarr
     """The env's flat cloth rotated by ``rot`` about its hole centre, the hole moved to ``hole_to``."""
     h = task.env_hole[env]
     return (task.rest[h] - task.hole_centre_rest[h]) @ rot.T + hole_to
+
+
+def test_matrix_to_quat_matches_mujoco():
+    """The batched conversion against MuJoCo's own mju_mat2Quat (up to the sign of q), on random
+    rotations and on half-turns about each axis and a diagonal (where the trace pivot fails)."""
+    rng = np.random.default_rng(3)
+    angles = rng.uniform(-np.pi, np.pi, (3, 200))
+    half_turns = [np.diag(d) for d in ([1, -1, -1], [-1, 1, -1], [-1, -1, 1])]
+    axis = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
+    half_turns.append(2 * np.outer(axis, axis) - np.eye(3))
+    r = np.concatenate([euler_to_matrix(*angles), np.stack(half_turns)])
+    got = matrix_to_quat(r)
+    expected = np.zeros_like(got)
+    for i in range(len(r)):  # the reference, one matrix at a time
+        mujoco.mju_mat2Quat(expected[i], r[i].ravel())
+    sign = np.where((got * expected).sum(-1, keepdims=True) < 0, -1.0, 1.0)
+    np.testing.assert_allclose(got, sign * expected, atol=1e-12)
+    assert (got[:, 0] >= 0).all() and np.allclose(np.linalg.norm(got, axis=-1), 1.0)
 
 
 def test_hole_sets_are_forty_distinct_interior_vertices():

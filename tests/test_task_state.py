@@ -72,3 +72,17 @@ def test_set_state_names_the_mismatch():
         hepi.make("rigid-sliding", 2, shapes="star").set_state(state)
     with pytest.raises(ValueError, match="a dict from task.get_state"):
         task.set_state({"qpos": 1})
+
+
+def test_set_state_names_a_scene_array_of_the_wrong_shape():
+    task = hepi.make("rigid-sliding", 2, seed=0, shapes="plus")
+    task.reset()
+    state = task.get_state()
+    name = task.SCENE_STATE[0]
+    broadcastable = {**state, "scene": {**state["scene"], name: state["scene"][name][:1]}}
+    with pytest.raises(ValueError, match=f"{name} is shape \\(1,"):
+        task.set_state(broadcastable)  # numpy would broadcast it over both envs
+    with pytest.raises(ValueError, match=f"{name} is missing"):
+        task.set_state({**state, "scene": {k: v for k, v in state["scene"].items() if k != name}})
+    with pytest.raises(ValueError, match="prev_action is shape"):
+        task.set_state({**state, "prev_action": state["prev_action"][0]})

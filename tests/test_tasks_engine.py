@@ -115,12 +115,16 @@ def test_blow_up_resets_env_and_is_counted(tmp_path, monkeypatch):
     task.reset()
     task.qvel[1, 0] = 1e9  # a huge velocity: MuJoCo warns / the state leaves its bounds
     task.qpos[2, 1] = np.nan
-    obs, reward, _, _, info = task.step(zero_action(task))
+    obs, reward, terminated, truncated, info = task.step(torch.full_like(zero_action(task), 0.5))
     assert info["instabilities"] == 2 and task.total_instabilities == 2
     assert torch.isfinite(reward).all() and torch.isfinite(obs.obj.pos).all()
     assert np.abs(task.qpos[[1, 2], :2]).max() <= 1.0 + 1e-9  # back inside the sample space
-    _, _, _, _, info = task.step(zero_action(task))
-    assert info["instabilities"] == 0 and task.total_instabilities == 2
+    # the blown-up episodes ended (a learner must not bootstrap across the new scene); others go on
+    assert truncated.tolist() == [False, True, True, False] and not terminated.any()
+    # the new scenes start without an action history: a_{-1} = 0, as at an episode's start
+    assert (task._prev_action[[1, 2]] == 0).all() and (task._prev_action[[0, 3]] != 0).all()
+    _, _, _, truncated, info = task.step(zero_action(task))
+    assert info["instabilities"] == 0 and task.total_instabilities == 2 and not truncated.any()
 
 
 def test_per_env_models_match_stepping_each_model_alone():

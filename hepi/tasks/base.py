@@ -208,8 +208,10 @@ class BatchedTask:
         action: float32/float64 CPU tensor [num_envs, A, n_vec, dim], clamped to [-1, 1].
         Returns obs (Graph; after the horizon, the first obs of the new episodes), reward [B]
         float32, terminated [B] bool (all False: no task ends an episode early), truncated [B] bool
-        (all True at the horizon, the time limit), info with "success" [B] bool, "reward_terms"
-        {term: [B] float32 raw values}, "instabilities" (int) and "episode_step".
+        (all True at the horizon, the time limit; and True for an env whose physics blew up this
+        step: it was reset to a new scene, which runs to the shared horizon), info with "success"
+        [B] bool, "reward_terms" {term: [B] float32 raw values}, "instabilities" (int) and
+        "episode_step".
         """
         act = self._check_action(action)
         act = np.clip(act, -1.0, 1.0) * self.ACTION_SCALE
@@ -227,7 +229,8 @@ class BatchedTask:
             reward += weight * value
         reward *= self.dt
         success = self.success()
-        self._prev_action = act
+        self._prev_action = act.copy()
+        self._prev_action[unstable] = 0.0  # a_{-1} = 0 on the reset env's new scene
         info = {
             "success": torch.from_numpy(success.copy()),
             "reward_terms": {k: torch.from_numpy(v.astype(np.float32)) for k, v in terms.items()},
@@ -241,6 +244,7 @@ class BatchedTask:
         obs = self.observe()
         terminated = torch.zeros(self.num_envs, dtype=torch.bool)
         truncated = torch.full((self.num_envs,), time_limit, dtype=torch.bool)
+        truncated[torch.from_numpy(unstable)] = True  # the blown-up episode ended here
         return obs, torch.from_numpy(reward.astype(np.float32)), terminated, truncated, info
 
     def get_state(self) -> dict[str, Any]:
@@ -281,9 +285,18 @@ class BatchedTask:
         if physics.shape != self.batch.state.shape:
             raise ValueError(f"set_state: physics state shape {physics.shape}, "
                              f"expected {self.batch.state.shape}")
+        scene = state.get("scene", {})
+        given = {name: scene.get(name) for name in self.SCENE_STATE}
+        given["prev_action"] = state.get("prev_action")
+        own = {name: getattr(self, name) for name in self.SCENE_STATE}
+        own["prev_action"] = self._prev_action
+        for name, value in given.items():
+            if value is None or np.shape(value) != own[name].shape:
+                shape = "missing" if value is None else f"shape {np.shape(value)}"
+                raise ValueError(f"set_state: {name} is {shape}, expected shape {own[name].shape}")
         self.batch.state[:] = physics
         for name in self.SCENE_STATE:
-            getattr(self, name)[...] = state["scene"][name]
+            getattr(self, name)[...] = scene[name]
         self._prev_action = np.array(state["prev_action"], dtype=np.float64)
         self.episode_step = int(state["episode_step"])
         self.total_instabilities = int(state["total_instabilities"])

@@ -94,7 +94,7 @@ class RopeTask(BatchedTask):
     Subclasses set N_VERTICES, LENGTH and OBSTACLES and implement ``target_points`` (the per-node
     target, [B, N, 2]), ``sample_scenes``, ``reward_terms`` and ``success``.
     Options: ``knn_from`` - build the object kNN graph (k = 3) from the straight "reset"
-    configuration (default: the rope's chain topology, i +- 1 and i +- 2, fixed) or from the
+    configuration (default: the rope's chain, i +- 1 and one of i +- 2, fixed) or from the
     "current" positions every step (adds contact neighbours where the rope folds; the kNN then
     costs about a fifth of the env's step time at B = 256).
     """

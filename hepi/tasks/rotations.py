@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 
@@ -90,11 +89,26 @@ def euler_to_matrix(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.
 
 
 def matrix_to_quat(r: np.ndarray) -> np.ndarray:
-    """[n, 3, 3] rotation matrices -> [n, 4] unit quaternions (w, x, y, z)."""
-    quat = np.zeros((r.shape[0], 4))
-    for i in range(r.shape[0]):  # at reset only, a handful of envs
-        mujoco.mju_mat2Quat(quat[i], r[i].ravel())
-    return quat
+    """[n, 3, 3] rotation matrices -> [n, 4] unit quaternions (w, x, y, z), w >= 0.
+
+    Shepperd's method, batched: each row is read from the largest of 1 + trace and the three
+    1 + 2 r_kk - trace (= 4 w^2, 4 x^2, 4 y^2, 4 z^2), so no division by a small number."""
+    r = np.asarray(r, dtype=np.float64)
+    r00, r11, r22 = r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]
+    trace = r00 + r11 + r22
+    four_sq = np.stack([1 + trace, 1 + 2 * r00 - trace, 1 + 2 * r11 - trace, 1 + 2 * r22 - trace], -1)
+    # 4 q_k q_j for each pivot k: row k of [w, x, y, z] times 4 q_k
+    d21, d02, d10 = r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]
+    s10, s02, s21 = r[:, 1, 0] + r[:, 0, 1], r[:, 0, 2] + r[:, 2, 0], r[:, 2, 1] + r[:, 1, 2]
+    rows = np.stack([np.stack([four_sq[:, 0], d21, d02, d10], -1),
+                     np.stack([d21, four_sq[:, 1], s10, s02], -1),
+                     np.stack([d02, s10, four_sq[:, 2], s21], -1),
+                     np.stack([d10, s02, s21, four_sq[:, 3]], -1)], 1)  # [n, pivot, 4]
+    pivot = four_sq.argmax(-1)
+    n = np.arange(r.shape[0])
+    quat = rows[n, pivot] / (2 * np.sqrt(four_sq[n, pivot]))[:, None]
+    quat *= np.where(quat[:, :1] < 0, -1.0, 1.0)
+    return quat / np.linalg.norm(quat, axis=-1, keepdims=True)
 
 
 def rotation_2d(yaw: np.ndarray) -> np.ndarray:
