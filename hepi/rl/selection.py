@@ -24,6 +24,12 @@ def score(scalars: dict[str, float]) -> tuple[float, float]:
     return scalars["success_rate"], scalars["return_mean"]
 
 
+def record(evaluation: dict[str, float], counters: dict[str, Any]) -> dict[str, Any]:
+    """A candidate: its iteration and frames (``counters``) and its training ``evaluation``."""
+    return {"iteration": counters["iteration"], "frames": counters["frames"],
+            "success_rate": evaluation["success_rate"], "return_mean": evaluation["return_mean"]}
+
+
 class Finalists:
     """The ``k`` best training evaluations' checkpoints, on disk in a run's ``finalists/``.
 
@@ -38,17 +44,15 @@ class Finalists:
 
     def offer(self, directory: Path, evaluation: dict[str, float], state: dict[str, Any]) -> None:
         """Keep ``state`` if its training ``evaluation`` (success_rate, return_mean) is among the k best."""
-        counters = state["counters"]
-        record = {"iteration": counters["iteration"], "frames": counters["frames"],
-                  "success_rate": evaluation["success_rate"], "return_mean": evaluation["return_mean"],
-                  "file": f"iteration-{counters['iteration']}.pt"}
+        new = record(evaluation, state["counters"])
+        new["file"] = f"iteration-{new['iteration']}.pt"
         # a resumed run evaluates an iteration again after the checkpoint it came from: replace it
-        kept = [r for r in self.records if r["iteration"] != record["iteration"]]
-        ranked = sorted(kept + [record], key=score, reverse=True)
+        kept = [r for r in self.records if r["iteration"] != new["iteration"]]
+        ranked = sorted(kept + [new], key=score, reverse=True)
         self.records, dropped = ranked[:self.k], ranked[self.k:]
-        if record in self.records:
+        if new in self.records:
             directory.mkdir(parents=True, exist_ok=True)
-            checkpoint.save(directory / record["file"], state)
+            checkpoint.save(directory / new["file"], state)
         for r in dropped:
             (directory / r["file"]).unlink(missing_ok=True)
 
@@ -63,13 +67,12 @@ def rescore(candidates: list[tuple[dict[str, Any], dict[str, Any]]], task, polic
     per env; ``policy`` and ``normalizer`` are overwritten with each state's). Returns the index of
     the best (success rate, then return) and one row per candidate: its record without the file
     name, and ``final_success_rate``, ``final_return_mean``."""
-    rows = []
-    for record, state in candidates:  # a handful of checkpoints, each a batched evaluation
+    results = []
+    for _, state in candidates:  # a handful of checkpoints, each a batched evaluation
         policy.load_state_dict(state["policy"])
         normalizer.load_state_dict(state["normalizer"])
-        result = run_episodes(task, policy, normalizer, device)
-        rows.append({**{k: v for k, v in record.items() if k != "file"},
-                     "final_success_rate": result["success_rate"],
-                     "final_return_mean": result["return_mean"]})
-    best = max(range(len(rows)), key=lambda i: (rows[i]["final_success_rate"], rows[i]["final_return_mean"]))
-    return best, rows
+        results.append(run_episodes(task, policy, normalizer, device))
+    rows = [{**{k: v for k, v in rec.items() if k != "file"}, "final_success_rate": res["success_rate"],
+             "final_return_mean": res["return_mean"]}
+            for (rec, _), res in zip(candidates, results, strict=True)]
+    return max(range(len(rows)), key=lambda i: score(results[i])), rows

@@ -48,7 +48,7 @@ from hepi.rl.losses import Losses, make_objective, normalized_advantages
 from hepi.rl.normalize import VecNormalizer
 from hepi.rl.processes import UpdateProcesses
 from hepi.rl.rollout import Batch, Rollout
-from hepi.rl.selection import Finalists, rescore, score
+from hepi.rl.selection import Finalists, record, rescore, score
 
 _M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc mallopt parameters
 
@@ -391,7 +391,7 @@ class Trainer:
     def _keep_evaluated(self, scalars: dict[str, float]) -> None:
         """After an evaluation: best.pt if it beats the best so far (higher success rate, then higher
         return), the finalists if it is among their best; last.pt with the new counters."""
-        evaluation = {k: scalars[f"eval/{k}"] for k in ("success_rate", "return_mean")}
+        evaluation = _evaluation(scalars)
         is_best = score(evaluation) > (self.best_success, self.best_return)
         if is_best:
             self.best_success, self.best_return = score(evaluation)
@@ -411,9 +411,7 @@ class Trainer:
         ev, task_cfg = self.cfg["eval"], self.cfg["task"]
         candidates = self.finalists.states(self.run_dir / "finalists")
         if all(r["iteration"] != self.iteration for r, _ in candidates):
-            final = {"iteration": self.iteration, "frames": self.frames,
-                     "success_rate": scalars["eval/success_rate"], "return_mean": scalars["eval/return_mean"]}
-            candidates.append((final, self._snapshot))
+            candidates.append((record(_evaluation(scalars), self._snapshot["counters"]), self._snapshot))
         scenes = ev["final_num_envs"]
         print(f"selecting best.pt: {len(candidates)} checkpoints, {scenes} scenes each (seed "
               f"{ev['final_seed']})", flush=True)
@@ -462,6 +460,11 @@ class Trainer:
         self.invocation_wall += spent
         scalars["time/wall_s"] = self.wall  # training + evaluation, summed over resumes
         return scalars
+
+
+def _evaluation(scalars: dict[str, float]) -> dict[str, float]:
+    """An iteration's evaluation (success_rate, return_mean) from its ``eval/`` scalars."""
+    return {k: scalars[f"eval/{k}"] for k in ("success_rate", "return_mean")}
 
 
 def _write(path: Path, text: str) -> None:
