@@ -263,3 +263,25 @@ def test_reward_scale_scales_what_the_learner_sees_not_what_is_logged():
     (plain, plain_stats), (scaled, scaled_stats) = batches
     torch.testing.assert_close(scaled.returns, 0.001 * plain.returns, rtol=1e-4, atol=1e-9)
     assert scaled_stats["train/return_mean"] == pytest.approx(plain_stats["train/return_mean"], rel=1e-6)
+
+
+class _LrRecordingTrainer(Trainer):
+    """Records the learning rates each update stepped with."""
+
+    def update(self, batch):
+        stats = super().update(batch)
+        self.lrs = [*getattr(self, "lrs", []), self.opt_actor.param_groups[0]["lr"],
+                    self.opt_critic.param_groups[0]["lr"]]
+        return stats
+
+
+@pytest.mark.parametrize("anneal", [True, False])
+def test_lr_anneal_decays_both_learning_rates_linearly_over_total_frames(anneal, tmp_path):
+    """Three iterations of 300 frames in total_frames=900: the updates step with 1, 2/3 and 1/3 of
+    each learning rate (the frames done before the update over total_frames), or with it unchanged."""
+    cfg = _cfg(f"lr_anneal={str(anneal).lower()}", "lr_actor=1e-3", "lr_critic=2e-3",
+               "total_frames=900", "eval.every=0")
+    trainer = _LrRecordingTrainer(cfg, run_dir=tmp_path, progress=False)
+    trainer.train()
+    fractions = [1.0, 2.0 / 3.0, 1.0 / 3.0] if anneal else [1.0, 1.0, 1.0]
+    assert trainer.lrs == pytest.approx([lr * f for f in fractions for lr in (1e-3, 2e-3)])

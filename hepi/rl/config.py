@@ -126,6 +126,9 @@ class TrainConfig:
     """Adam learning rate of the policy."""
     lr_critic: float = field(default=3.0e-4, metadata={"gt": 0})
     """Adam learning rate of the critic."""
+    lr_anneal: bool = False
+    """Decay both learning rates linearly to 0 over ``total_frames`` (CleanRL's ``anneal_lr``; a run
+    that ``max_minutes`` ends first stops before they reach 0)."""
     adam_eps: float = field(default=1.0e-5, metadata={"gt": 0})
     """Adam's epsilon."""
     critic_coef: float = field(default=0.5, metadata={"gt": 0})

@@ -232,6 +232,10 @@ class Trainer:
         """Epochs of minibatch updates; returns the mean of every loss statistic."""
         cfg = self.cfg
         progress = min(self.frames / cfg["total_frames"], 1.0)
+        if cfg["lr_anneal"]:
+            for opt, lr in ((self.opt_actor, cfg["lr_actor"]), (self.opt_critic, cfg["lr_critic"])):
+                for group in opt.param_groups:
+                    group["lr"] = lr * (1.0 - progress)
         sums: dict[str, float] = {}
         count = 0
         if self.processes is not None:
