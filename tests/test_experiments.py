@@ -199,3 +199,4 @@ def test_the_cpu_scale_gives_every_model_of_a_task_one_frame_budget():
                 assert cfg.total_frames == frames[task] > 0
                 assert cfg.total_frames % (cfg.num_envs * cfg.rollout_steps) == 0, (task, model)
                 assert cfg.max_minutes  # the preset's wall-clock cap stays
+                assert cfg.processes == 1  # jobs may run side by side: one process each

@@ -8,6 +8,8 @@ defaults:
   - override /preset: cpu
 scale: cpu
 total_frames: ${experiment.frames.${task.id}}
+processes: 1           # one process per job, the rates the costs are measured at (the cloth preset's
+                        # 2 would crowd jobs run side by side: hydra/launcher=joblib)
 experiment:
   frames:
     rigid-sliding: 320000
