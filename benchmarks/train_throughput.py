@@ -103,11 +103,14 @@ def main() -> None:
         fps = [x["frames"] / (x["collect_s"] + x["update_s"]) for x in ts]
         collect = sum(x["collect_s"] for x in ts) / sum(x["collect_s"] + x["update_s"] for x in ts)
         rows.append({"setting": setting or "(preset)", "fps_median": statistics.median(fps), "fps": fps,
-                     "collect_fraction": collect, "frames_per_iteration": ts[0]["frames"]})
+                     "collect_fraction": collect, "frames_per_iteration": ts[0]["frames"],
+                     "collect_s_median": statistics.median(x["collect_s"] for x in ts),
+                     "update_s_median": statistics.median(x["update_s"] for x in ts)})
     for row in rows:
         row["fps_ratio"] = row["fps_median"] / rows[0]["fps_median"]
         print(f"{row['setting']:40s} {row['fps_median']:8.0f} frames/s  x{row['fps_ratio']:.2f}  "
-              f"collect {row['collect_fraction']:.0%}")
+              f"collect {row['collect_fraction']:.0%} ({row['collect_s_median']:.2f} s; update "
+              f"{row['update_s_median']:.2f} s)")
     out = args.out or OUT_DIR / f"train_throughput-{args.task}-{args.model}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"task": args.task, "model": args.model, "iterations": args.iterations,

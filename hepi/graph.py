@@ -14,6 +14,7 @@ features and a padding mask. Edges are given per type as neighbour indices or ``
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 
 import torch
@@ -66,15 +67,23 @@ class Graph:
     def batch_size(self) -> int:
         return self.obj.pos.shape[0]
 
+    def apply(self, fn: Callable[[Tensor], Tensor]) -> Graph:
+        """The graph with ``fn`` applied to every tensor (edges that are None stay None)."""
+        return Graph(
+            obj=_nodes_apply(self.obj, fn),
+            act=_nodes_apply(self.act, fn),
+            critic=_nodes_apply(self.critic, fn),
+            edges={k: (None if v is None else fn(v)) for k, v in self.edges.items()},
+        )
+
+    def tensors(self) -> list[Tensor]:
+        """Every tensor of the graph in a fixed order (node sets, then edges that are not None)."""
+        nodes = [getattr(n, f.name) for n in (self.obj, self.act, self.critic) for f in fields(NodeSet)]
+        return nodes + [v for v in self.edges.values() if v is not None]
+
     def to(self, device: torch.device | str) -> Graph:
         """The graph on ``device``; CPU -> CUDA copies go through pinned memory, non-blocking."""
-        move = _mover(torch.device(device))
-        return Graph(
-            obj=_nodes_to(self.obj, move),
-            act=_nodes_to(self.act, move),
-            critic=_nodes_to(self.critic, move),
-            edges={k: (None if v is None else move(v)) for k, v in self.edges.items()},
-        )
+        return self.apply(_mover(torch.device(device)))
 
     def index(self, idx: Tensor | slice) -> Graph:
         """Select samples along the batch dimension (for minibatches)."""
@@ -97,8 +106,8 @@ def _mover(device: torch.device):
     return lambda t: t.pin_memory().to(device, non_blocking=True) if t.device.type == "cpu" else t.to(device)
 
 
-def _nodes_to(nodes: NodeSet, move) -> NodeSet:
-    return NodeSet(*(move(getattr(nodes, f.name)) for f in fields(NodeSet)))
+def _nodes_apply(nodes: NodeSet, fn: Callable[[Tensor], Tensor]) -> NodeSet:
+    return NodeSet(*(fn(getattr(nodes, f.name)) for f in fields(NodeSet)))
 
 
 def stack_graphs(graphs: list[Graph]) -> Graph:

@@ -16,6 +16,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from hepi.eval import evaluate
+from hepi.graph import stack_graphs
 from hepi.rl import train_cli
 from hepi.rl.logger import read_log
 from hepi.rl.trainer import Trainer, TrainingDiverged, keep_freed_memory
@@ -184,6 +185,25 @@ def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
     _assert_same_networks(split, full)
     split.close()
     assert not worker.is_alive()
+
+
+def test_collection_forward_over_two_processes_matches_one_process():
+    """Trainer.act with processes=2 (the worker computing the later shard of the envs: 2 of 3) gives
+    one process's mean, std and value; after a step of the shared parameters the worker's outputs
+    follow it, and a batch of another size gets new shared buffers."""
+    split = Trainer(_cfg("processes=2"), run_dir=None, progress=False)
+    try:
+        obs = split.normalizer(split.obs)
+        for graph in (obs, stack_graphs([obs, obs]), obs):
+            for p in split.policy.parameters():  # in place: the worker shares them
+                p.data.add_(0.01 * torch.randn_like(p))
+            want = split.losses.forward(graph)
+            got = split.act(graph)
+            for a, b in zip(want, got, strict=True):
+                assert b.shape == a.shape
+                torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
+    finally:
+        split.close()
 
 
 def test_an_update_process_ends_when_its_trainer_is_killed():

@@ -105,8 +105,9 @@ class TrainConfig:
     shards: int = _positive(1)
     """Minibatch updates in this many shards on worker threads (CPU)."""
     processes: int = _positive(1)
-    """Minibatch updates split over this many processes (CPU; 2 on 2 cores: the trainer's and one
-    worker, which shares the networks' parameters; hepi.rl.processes)."""
+    """Minibatch updates and collection's policy and critic split over this many processes (CPU; 2
+    on 2 cores: the trainer's and one worker, which shares the networks' parameters;
+    hepi.rl.processes)."""
     keep_freed_memory: bool = True
     """glibc keeps freed memory for reuse: no page faults on large tensors (process-wide)."""
     num_envs: int = _positive(1000)

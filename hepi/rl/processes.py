@@ -1,5 +1,6 @@
-"""Data parallelism over processes: each minibatch's forward + backward split between the trainer's
-process and worker processes, for the cores that threads use poorly (the trainer's ``processes``).
+"""Data parallelism over processes: each minibatch's forward + backward, and each collection step's
+forward, split between the trainer's process and worker processes, for the cores that threads use
+poorly (the trainer's ``processes``).
 
 Thread shards (``hepi.nn.parallel``) serialize on the interpreter's lock wherever Python runs
 between the kernels; at the CPU preset's 128-graph minibatches two shards gave 1.19x on a host that
@@ -10,7 +11,10 @@ gave two processes 1.9x (docs/RESULTS.md). Here every worker is a process of its
 - it gets the iteration's batch once (its tensors move to shared memory), then per minibatch only
   the minibatch's indices;
 - it computes its shard's loss and backward, writes its gradients into a shared buffer, which the
-  trainer adds to its own, and returns its (detached) statistics.
+  trainer adds to its own, and returns its (detached) statistics;
+- in collection, it computes the policy and critic of its shard of the envs' observation each step
+  (``forward``): the trainer copies the shard into a shared graph, the worker writes the mean, std
+  and value into shared outputs (allocated once, again only if the observation's shapes change).
 
 Shards and their loss weights are those of ShardedBackward (contiguous, weighted by size), so the
 summed gradient is that of the minibatch's mean loss. CPU only.
@@ -28,12 +32,14 @@ import torch
 import torch.multiprocessing as mp
 from torch import Tensor
 
+from hepi.graph import Graph
 from hepi.nn.parallel import shard_slices, weighted_backward
 from hepi.rl.losses import Losses, make_objective, normalized_advantages
 from hepi.rl.rollout import Batch
 from hepi.spec import TaskSpec
 
 LocalLoss = Callable[[slice], tuple[Tensor, dict[str, Tensor]]]
+LocalForward = Callable[[Graph], tuple[Tensor, Tensor, Tensor]]
 POLL_S = 1.0  # s between checks that the workers are alive while waiting for them
 
 
@@ -57,7 +63,7 @@ class UpdateProcesses:
                  cfg: dict[str, Any], spec: TaskSpec):
         if processes < 2:
             raise ValueError(f"processes: UpdateProcesses needs 2 or more, got {processes}")
-        self.n = processes
+        self.n, self.spec = processes, spec
         self.params = parameters(policy, critic)
         for p in self.params:
             p.data.share_memory_()
@@ -73,6 +79,8 @@ class UpdateProcesses:
         for w in self.workers:
             w.start()
         self._wait()  # each worker reports once it has built its replicas
+        self.inboxes: list[Graph] = []  # per worker: its shard of the observation, shared memory
+        self.outboxes: list[tuple[Tensor, Tensor, Tensor]] = []  # per worker: mean, std, value
 
     def set_batch(self, batch: Batch) -> None:
         """The iteration's batch, for the workers' minibatches (sent once; shared memory)."""
@@ -92,6 +100,35 @@ class UpdateProcesses:
             loss = loss + worker_stats.pop("loss")
             stats = {k: v + worker_stats[k] for k, v in stats.items()}  # tensor + float
         return loss, stats
+
+    @torch.no_grad()
+    def forward(self, obs: Graph, local: LocalForward) -> tuple[Tensor, Tensor, Tensor]:
+        """Policy mean and std [B, *action_shape] and value [B] of every env's graph in ``obs``:
+        shard 0 here by ``local(graph)``, the later shards in the workers, concatenated."""
+        if obs.batch_size < self.n:  # a shard per process needs a graph each
+            return local(obs)
+        shards = shard_slices(obs.batch_size, self.n)
+        parts = [obs.index(s) for s in shards[1:]]
+        if [[t.shape for t in g.tensors()] for g in parts] != [[t.shape for t in g.tensors()]
+                                                                for g in self.inboxes]:
+            self._share_inboxes(parts)
+        for inbox, part, q in zip(self.inboxes, parts, self.commands, strict=True):
+            for dst, src in zip(inbox.tensors(), part.tensors(), strict=True):
+                dst.copy_(src)
+            q.put(("forward", None))
+        own = local(obs.index(shards[0]))
+        self._wait()
+        return tuple(torch.cat([o, *(box[i] for box in self.outboxes)]) for i, o in enumerate(own))
+
+    def _share_inboxes(self, parts: list[Graph]) -> None:
+        """Shared graphs and outputs shaped like each worker's shard, sent to it once."""
+        action = tuple(self.spec.action_shape)
+        self.inboxes = [p.apply(lambda t: t.clone().share_memory_()) for p in parts]
+        self.outboxes = [tuple(torch.zeros(shape).share_memory_() for shape in
+                               ((p.batch_size, *action), (p.batch_size, *action), (p.batch_size,)))
+                         for p in parts]
+        for q, inbox, outbox in zip(self.commands, self.inboxes, self.outboxes, strict=True):
+            q.put(("inbox", (inbox, outbox)))
 
     def _add_grads(self, flat: Tensor) -> None:
         for p, g in zip(self.params, flat_views(flat, self.params), strict=True):
@@ -145,7 +182,7 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
             p.data = shared
         losses = Losses(policy, critic, make_objective(dict(cfg["algo"])), cfg)
         results.put((rank, "ready", {}))
-        batch = None
+        batch = inbox = outbox = None
         while True:
             try:
                 kind, payload = commands.get(timeout=POLL_S)
@@ -157,6 +194,15 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
                 return
             if kind == "batch":
                 batch = payload
+                continue
+            if kind == "inbox":
+                inbox, outbox = payload
+                continue
+            if kind == "forward":
+                with torch.no_grad():
+                    for out, value in zip(outbox, losses.forward(inbox), strict=True):
+                        out.copy_(value)
+                results.put((rank, "forward", {}))
                 continue
             idx, progress = payload
             idx = torch.from_numpy(idx)

@@ -33,6 +33,7 @@ from typing import Any
 
 import torch
 from omegaconf import OmegaConf
+from torch import Tensor
 
 import hepi
 from hepi.graph import Graph
@@ -191,7 +192,7 @@ class Trainer:
         for _ in range(cfg["rollout_steps"]):
             self.normalizer.update(obs)
             nobs = self.normalizer(obs, noise_std=noise, generator=self.generator).to(self.device)
-            mean, std, value = self.losses.forward(nobs)
+            mean, std, value = self.act(nobs)
             eps = torch.randn(mean.shape, generator=self.generator).to(self.device)
             action = mean + std * eps
             var = std**2
@@ -226,6 +227,13 @@ class Trainer:
                           "train/success_rate": torch.cat(successes).mean().item()})
             stats.update({f"train/term/{k}": torch.cat(v).mean().item() for k, v in term_means.items()})
         return batch, stats
+
+    def act(self, obs: Graph) -> tuple[Tensor, Tensor, Tensor]:
+        """Policy mean, std [B, *action_shape] and value [B] of normalized observations, over the
+        update processes' shards when there are any (the same numbers to float32 round-off)."""
+        if self.processes is None:
+            return self.losses.forward(obs)
+        return self.processes.forward(obs, self.losses.forward)
 
     # ------------------------------------------------------------------ update
     def update(self, batch: Batch) -> dict[str, float]:
