@@ -53,7 +53,8 @@ def flat_views(flat: Tensor, params: list[Tensor]) -> list[Tensor]:
 
 
 class UpdateProcesses:
-    """``processes - 1`` worker processes that compute the later shards of every minibatch.
+    """``processes - 1`` worker processes that compute the later shards of every minibatch (and of
+    every collection step's observation: ``forward``).
 
     policy, critic: the trainer's modules (their parameters are moved to shared memory); cfg: the
     run's validated config (model, critic, algo and loss keys); spec: the task's TaskSpec.
