@@ -10,7 +10,7 @@ Time: median of ``--repeats`` runs after a warm-up, wall clock and process CPU t
 graphs (time * 1000 / batch). Peak memory: the highest total size of live tensors during one run,
 from the PyTorch profiler's memory timeline (tensors created minus destroyed, inputs and weights
 included), at the batch that ran (with ``--shards``: measured unsharded, the same tensors live at
-once). glibc keeps freed memory (hepi.rl.trainer.keep_freed_memory).
+once). glibc keeps freed memory (hepi.rl.memory.keep_freed_memory).
 
 ``--shards N``: forward+backward of N batch shards on N worker threads with one torch thread each
 (hepi.nn.parallel.ShardedBackward); the forward-only row then uses the calling thread's ``--threads``.
@@ -33,7 +33,7 @@ from torch.profiler import ProfilerActivity, profile
 from hepi.nn import make_policy
 from hepi.nn.parallel import ShardedBackward
 from hepi.nn.synthetic import high_res, random_graph
-from hepi.rl.trainer import keep_freed_memory
+from hepi.rl.memory import keep_freed_memory
 from hepi.tasks.registry import spec as task_spec
 
 EQUIVARIANT = ("hepi", "hepi-attention", "vn-local", "empn", "empn-attention")

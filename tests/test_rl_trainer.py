@@ -19,7 +19,8 @@ from hepi.eval import evaluate
 from hepi.graph import stack_graphs
 from hepi.rl import train_cli
 from hepi.rl.logger import read_log
-from hepi.rl.trainer import Trainer, TrainingDiverged, keep_freed_memory
+from hepi.rl.memory import keep_freed_memory
+from hepi.rl.trainer import Trainer, TrainingDiverged
 
 TINY = ["preset=cpu", "num_envs=3", "rollout_steps=100", "epochs=1", "minibatch_size=150",
         "model.options.ori_dim=4", "model.options.hidden=8", "critic.hidden=16", "eval.every=2",

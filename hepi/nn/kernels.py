@@ -14,7 +14,7 @@ returned in their own dtypes, summed over blocks in that dtype.
 
 Memory: every block writes into buffers allocated once per call (``out=`` / in-place ops): fresh
 large temporaries cost more in page faults than the arithmetic on them (glibc returns them to the
-OS unless told otherwise: :func:`hepi.rl.trainer.keep_freed_memory`).
+OS unless told otherwise: :func:`hepi.rl.memory.keep_freed_memory`).
 """
 
 from __future__ import annotations

@@ -23,9 +23,9 @@ summed gradient is that of the minibatch's mean loss. CPU only.
 from __future__ import annotations
 
 import os
-import queue
 import traceback
 from collections.abc import Callable
+from multiprocessing.connection import Connection, wait
 from typing import Any
 
 import torch
@@ -35,6 +35,7 @@ from torch import Tensor
 from hepi.graph import Graph
 from hepi.nn.parallel import shard_slices, weighted_backward
 from hepi.rl.losses import Losses, make_objective, normalized_advantages
+from hepi.rl.memory import keep_freed_memory
 from hepi.rl.rollout import Batch
 from hepi.spec import TaskSpec
 
@@ -71,11 +72,15 @@ class UpdateProcesses:
         numel = sum(p.numel() for p in self.params)
         ctx = mp.get_context("spawn")
         self.grads = [torch.zeros(numel).share_memory_() for _ in range(processes - 1)]
-        self.commands = [ctx.Queue() for _ in range(processes - 1)]
-        self.results = ctx.Queue()
+        # one pipe each way per worker: a Connection writes in the sending thread (a Queue's feeder
+        # thread waits for the interpreter's lock, up to its 5 ms switch interval, every message)
+        to_workers = [ctx.Pipe(duplex=False) for _ in range(processes - 1)]
+        from_workers = [ctx.Pipe(duplex=False) for _ in range(processes - 1)]
+        self.commands = [send for _, send in to_workers]
+        self.results = [recv for recv, _ in from_workers]
         self.workers = [ctx.Process(target=_worker, daemon=True, name=f"hepi-update-{rank}",
                                     args=(rank, processes, cfg, spec, self.params, self.grads[rank - 1],
-                                          self.commands[rank - 1], self.results, os.getpid()))
+                                          to_workers[rank - 1][0], from_workers[rank - 1][1], os.getpid()))
                         for rank in range(1, processes)]
         for w in self.workers:
             w.start()
@@ -85,16 +90,16 @@ class UpdateProcesses:
 
     def set_batch(self, batch: Batch) -> None:
         """The iteration's batch, for the workers' minibatches (sent once; shared memory)."""
-        for q in self.commands:
-            q.put(("batch", batch))
+        for conn in self.commands:
+            conn.send(("batch", batch))
 
     def __call__(self, idx: Tensor, progress: float, local: LocalLoss) -> tuple[Tensor, dict[str, Tensor]]:
         """Forward + backward of the minibatch ``idx`` [M] (indices into the batch): shard 0 here
         by ``local(slice)`` (its mean loss and stats), the others in the workers; gradients summed
         into the parameters' ``.grad``. -> (loss, stats) of the whole minibatch, detached."""
         shards = shard_slices(len(idx), self.n)
-        for q in self.commands:
-            q.put(("minibatch", (idx.numpy(), progress)))  # by value: no shared segment per step
+        for conn in self.commands:
+            conn.send(("minibatch", (idx.numpy(), progress)))  # by value: no shared segment per step
         loss, stats = weighted_backward(local, shards[0], len(idx))
         for rank, worker_stats in sorted(self._wait(), key=lambda r: r[0]):  # a fixed order of sums
             self._add_grads(self.grads[rank - 1])
@@ -113,10 +118,10 @@ class UpdateProcesses:
         if [[t.shape for t in g.tensors()] for g in parts] != [[t.shape for t in g.tensors()]
                                                                 for g in self.inboxes]:
             self._share_inboxes(parts)
-        for inbox, part, q in zip(self.inboxes, parts, self.commands, strict=True):
+        for inbox, part, conn in zip(self.inboxes, parts, self.commands, strict=True):
             for dst, src in zip(inbox.tensors(), part.tensors(), strict=True):
                 dst.copy_(src)
-            q.put(("forward", None))
+            conn.send(("forward", None))
         own = local(obs.index(shards[0]))
         self._wait()
         return tuple(torch.cat([o, *(box[i] for box in self.outboxes)]) for i, o in enumerate(own))
@@ -128,8 +133,8 @@ class UpdateProcesses:
         self.outboxes = [tuple(torch.zeros(shape).share_memory_() for shape in
                                ((p.batch_size, *action), (p.batch_size, *action), (p.batch_size,)))
                          for p in parts]
-        for q, inbox, outbox in zip(self.commands, self.inboxes, self.outboxes, strict=True):
-            q.put(("inbox", (inbox, outbox)))
+        for conn, inbox, outbox in zip(self.commands, self.inboxes, self.outboxes, strict=True):
+            conn.send(("inbox", (inbox, outbox)))
 
     def _add_grads(self, flat: Tensor) -> None:
         for p, g in zip(self.params, flat_views(flat, self.params), strict=True):
@@ -140,25 +145,34 @@ class UpdateProcesses:
 
     def _wait(self) -> list[tuple[int, dict[str, Tensor]]]:
         """One message from every worker: (rank, stats); a worker's error or death raised here."""
-        got = []
-        while len(got) < len(self.workers):
-            try:
-                rank, kind, payload = self.results.get(timeout=POLL_S)
-            except queue.Empty:
-                dead = [w.name for w in self.workers if not w.is_alive()]
-                if dead:
-                    raise RuntimeError(f"update process(es) {', '.join(dead)} died (exit codes "
-                                       f"{[w.exitcode for w in self.workers]}); processes=1 runs "
-                                       "without") from None
+        got, pending = [], list(self.results)
+        while pending:
+            ready = wait(pending, timeout=POLL_S)
+            if not ready and all(w.is_alive() for w in self.workers):
                 continue
-            if kind == "error":
-                raise RuntimeError(f"update process {rank} failed:\n{payload}")
-            got.append((rank, payload))
+            for conn in ready:
+                try:
+                    rank, kind, payload = conn.recv()
+                except EOFError:  # the worker's end of its pipe closed: it is gone
+                    raise self._died() from None
+                if kind == "error":
+                    raise RuntimeError(f"update process {rank} failed:\n{payload}")
+                pending.remove(conn)
+                got.append((rank, payload))
+            if not ready:
+                raise self._died()
         return got
 
+    def _died(self) -> RuntimeError:
+        for w in self.workers:
+            w.join(timeout=POLL_S)  # an exit code once it has ended
+        dead = [w.name for w in self.workers if not w.is_alive()]
+        return RuntimeError(f"update process(es) {', '.join(dead)} died (exit codes "
+                            f"{[w.exitcode for w in self.workers]}); processes=1 runs without")
+
     def close(self) -> None:
-        for q in self.commands:
-            q.put(("stop", None))
+        for conn in self.commands:
+            conn.send(("stop", None))
         for w in self.workers:
             w.join(timeout=10)
             if w.is_alive():
@@ -167,13 +181,15 @@ class UpdateProcesses:
 
 
 def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list[Tensor], grads: Tensor,
-            commands: mp.Queue, results: mp.Queue, parent: int) -> None:
+            commands: Connection, results: Connection, parent: int) -> None:
     """A worker's loop: build the replicas on the shared parameters, then serve minibatches; it ends
     on "stop" or when the trainer's process ``parent`` is gone (killed: no "stop" comes)."""
     from hepi.nn import make_critic, make_policy
 
     try:
         torch.set_num_threads(1)
+        if cfg["keep_freed_memory"]:  # as the trainer's process: no page faults on fresh temporaries
+            keep_freed_memory()
         policy = make_policy(cfg["model"]["name"], spec, **cfg["model"]["options"])
         critic = make_critic(spec, **cfg["critic"])
         own = parameters(policy, critic)
@@ -182,15 +198,17 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
         for p, shared in zip(own, params, strict=True):
             p.data = shared
         losses = Losses(policy, critic, make_objective(dict(cfg["algo"])), cfg)
-        results.put((rank, "ready", {}))
+        results.send((rank, "ready", {}))
         batch = inbox = outbox = None
         while True:
-            try:
-                kind, payload = commands.get(timeout=POLL_S)
-            except queue.Empty:
+            if not commands.poll(POLL_S):
                 if os.getppid() != parent:
                     return
                 continue
+            try:
+                kind, payload = commands.recv()
+            except EOFError:  # the trainer's end closed: it is gone
+                return
             if kind == "stop":
                 return
             if kind == "batch":
@@ -203,7 +221,7 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
                 with torch.no_grad():
                     for out, value in zip(outbox, losses.forward(inbox), strict=True):
                         out.copy_(value)
-                results.put((rank, "forward", {}))
+                results.send((rank, "forward", {}))
                 continue
             idx, progress = payload
             idx = torch.from_numpy(idx)
@@ -220,6 +238,6 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
                 else:
                     view.copy_(p.grad)
             out = {k: float(v) for k, v in stats.items()}  # floats: no shared segments
-            results.put((rank, "minibatch", {"loss": float(loss), **out}))
+            results.send((rank, "minibatch", {"loss": float(loss), **out}))
     except Exception:  # noqa: BLE001 - reported to the trainer, which raises it
-        results.put((rank, "error", traceback.format_exc()))
+        results.send((rank, "error", traceback.format_exc()))

@@ -18,7 +18,6 @@ checkpoint stores the task's state there (``task.get_state()``), and a resumed r
 from __future__ import annotations
 
 import copy
-import ctypes
 import json
 import math
 import os
@@ -46,12 +45,11 @@ from hepi.rl.episodes import run_episodes
 from hepi.rl.gaussian import flat, log_prob
 from hepi.rl.logger import Logger
 from hepi.rl.losses import Losses, make_objective, normalized_advantages
+from hepi.rl.memory import keep_freed_memory
 from hepi.rl.normalize import VecNormalizer
 from hepi.rl.processes import UpdateProcesses
 from hepi.rl.rollout import Batch, Rollout
 from hepi.rl.selection import Finalists, record, rescore, score
-
-_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4  # glibc mallopt parameters
 
 
 def _update_processes(cfg: dict[str, Any], policy, critic, spec,
@@ -67,21 +65,6 @@ def _update_processes(cfg: dict[str, Any], policy, critic, spec,
         raise ValueError(f"processes={n} and shards={cfg['shards']}: choose one way to split the "
                          "minibatches (processes for the CPU's cores)")
     return UpdateProcesses(n, policy, critic, cfg, spec)
-
-
-def keep_freed_memory() -> bool:
-    """Make glibc malloc keep freed memory for reuse instead of returning it to the OS (process-wide).
-
-    Large tensors are then carved from pages the process already touched, with no page faults
-    (about 5% of HEPi's forward+backward here, docs/RESULTS.md); the resident size stays at its
-    peak. Returns False where the C library is not glibc. The trainer calls it when the config's
-    ``keep_freed_memory`` is set (the default), and so does the network benchmark.
-    """
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        return bool(libc.mallopt(_M_MMAP_MAX, 0)) and bool(libc.mallopt(_M_TRIM_THRESHOLD, 1 << 30))
-    except (OSError, AttributeError):
-        return False
 
 
 class TrainingDiverged(RuntimeError):
