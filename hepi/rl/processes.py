@@ -72,8 +72,8 @@ class UpdateProcesses:
         numel = sum(p.numel() for p in self.params)
         ctx = mp.get_context("spawn")
         self.grads = [torch.zeros(numel).share_memory_() for _ in range(processes - 1)]
-        # one pipe each way per worker: a Connection writes in the sending thread (a Queue's feeder
-        # thread waits for the interpreter's lock, up to its 5 ms switch interval, every message)
+        # one pipe each way per worker: a Connection writes in the sending thread (a Queue hands each
+        # message to a feeder thread), and a closed end tells that the other process is gone
         to_workers = [ctx.Pipe(duplex=False) for _ in range(processes - 1)]
         from_workers = [ctx.Pipe(duplex=False) for _ in range(processes - 1)]
         self.commands = [send for _, send in to_workers]
