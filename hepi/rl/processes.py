@@ -87,6 +87,7 @@ class UpdateProcesses:
         self._wait()  # each worker reports once it has built its replicas
         self.inboxes: list[Graph] = []  # per worker: its shard of the observation, shared memory
         self.outboxes: list[tuple[Tensor, Tensor, Tensor]] = []  # per worker: mean, std, value
+        self.inbox_shapes: list[list[torch.Size]] = []  # the inboxes' tensor shapes, per worker
 
     def set_batch(self, batch: Batch) -> None:
         """The iteration's batch, for the workers' minibatches (sent once; shared memory)."""
@@ -115,9 +116,10 @@ class UpdateProcesses:
             return local(obs)
         shards = shard_slices(obs.batch_size, self.n)
         parts = [obs.index(s) for s in shards[1:]]
-        if [[t.shape for t in g.tensors()] for g in parts] != [[t.shape for t in g.tensors()]
-                                                                for g in self.inboxes]:
+        shapes = [[t.shape for t in g.tensors()] for g in parts]
+        if shapes != self.inbox_shapes:
             self._share_inboxes(parts)
+            self.inbox_shapes = shapes
         for inbox, part, conn in zip(self.inboxes, parts, self.commands, strict=True):
             for dst, src in zip(inbox.tensors(), part.tensors(), strict=True):
                 dst.copy_(src)
@@ -148,8 +150,10 @@ class UpdateProcesses:
         got, pending = [], list(self.results)
         while pending:
             ready = wait(pending, timeout=POLL_S)
-            if not ready and all(w.is_alive() for w in self.workers):
-                continue
+            if not ready:
+                if all(w.is_alive() for w in self.workers):
+                    continue
+                raise self._died()
             for conn in ready:
                 try:
                     rank, kind, payload = conn.recv()
@@ -159,8 +163,6 @@ class UpdateProcesses:
                     raise RuntimeError(f"update process {rank} failed:\n{payload}")
                 pending.remove(conn)
                 got.append((rank, payload))
-            if not ready:
-                raise self._died()
         return got
 
     def _died(self) -> RuntimeError:
