@@ -9,6 +9,10 @@ first is the reference, and the JSON reports each one's frames/s as a ratio to i
     python benchmarks/train_throughput.py --task rigid-sliding --model hepi --iterations 4 \
         --setting "" --setting "epochs=1 minibatch_size=256"
 
+``--with-eval`` also times one of the trainer's evaluations per iteration (its ``eval.num_envs``
+fixed scenes) and reports frames/s with evaluation: each evaluation's seconds divided by
+``eval.every``, the share of an evaluation a run spends per iteration, added to the iteration's.
+
 ``--capacity`` also measures what the host gives two processes at once, before and after the
 settings: a fixed one-thread GEMM + GELU loop alone, then two copies side by side; the ratio of
 their throughputs (2.0 on two free cores) is the ceiling of any two-core setting in the same run
@@ -60,14 +64,18 @@ def make_trainer(task: str, model: str, overrides: list[str]) -> Trainer:
     return Trainer(compose_config([*preset, *overrides]), run_dir=None, progress=False)
 
 
-def time_iteration(trainer: Trainer) -> dict[str, float]:
-    """One collection + update: seconds of each and the frames."""
+def time_iteration(trainer: Trainer, with_eval: bool = False) -> dict[str, float]:
+    """One collection + update (+ one evaluation): seconds of each and the frames."""
     start = time.perf_counter()
     batch, _ = trainer.collect()
     collected = time.perf_counter()
     trainer.update(batch)
     done = time.perf_counter()
-    return {"collect_s": collected - start, "update_s": done - collected, "frames": batch.size}
+    out = {"collect_s": collected - start, "update_s": done - collected, "frames": batch.size}
+    if with_eval:
+        trainer.evaluate()
+        out["eval_s"] = time.perf_counter() - done
+    return out
 
 
 def main() -> None:
@@ -77,6 +85,8 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=4, help="timed iterations per setting")
     parser.add_argument("--setting", action="append", default=None,
                         help='space-separated overrides of one setting ("" = the preset); repeatable')
+    parser.add_argument("--with-eval", action="store_true",
+                        help="also time one evaluation per iteration (counted as 1/eval.every of it)")
     parser.add_argument("--capacity", action="store_true",
                         help="also measure the host's two-process capacity, before and after")
     parser.add_argument("--out", type=Path, default=None,
@@ -89,28 +99,39 @@ def main() -> None:
     capacity = [parallel_capacity()] if args.capacity else []
     trainers = [make_trainer(args.task, args.model, s.split()) for s in settings]
     for t in trainers:  # warm-up: first-call allocations and kernel builds
-        time_iteration(t)
+        time_iteration(t, args.with_eval)
     times: list[list[dict[str, float]]] = [[] for _ in settings]
     for _ in range(args.iterations):
         for i, t in enumerate(trainers):
-            times[i].append(time_iteration(t))
+            times[i].append(time_iteration(t, args.with_eval))
     if args.capacity:
         capacity.append(parallel_capacity())
         print("host capacity, two processes against one: " + ", ".join(f"x{c['ratio']:.2f}" for c in capacity)
               + " (before, after)")
     rows = []
-    for setting, ts in zip(settings, times, strict=True):
+    for setting, ts, trainer in zip(settings, times, trainers, strict=True):
         fps = [x["frames"] / (x["collect_s"] + x["update_s"]) for x in ts]
         collect = sum(x["collect_s"] for x in ts) / sum(x["collect_s"] + x["update_s"] for x in ts)
         rows.append({"setting": setting or "(preset)", "fps_median": statistics.median(fps), "fps": fps,
                      "collect_fraction": collect, "frames_per_iteration": ts[0]["frames"],
                      "collect_s_median": statistics.median(x["collect_s"] for x in ts),
                      "update_s_median": statistics.median(x["update_s"] for x in ts)})
+        if args.with_eval:
+            every = trainer.cfg["eval"]["every"]
+            fps_eval = [x["frames"] / (x["collect_s"] + x["update_s"] + x["eval_s"] / every) for x in ts]
+            rows[-1].update(eval_every=every, eval_s_median=statistics.median(x["eval_s"] for x in ts),
+                            fps_with_eval_median=statistics.median(fps_eval))
     for row in rows:
         row["fps_ratio"] = row["fps_median"] / rows[0]["fps_median"]
-        print(f"{row['setting']:40s} {row['fps_median']:8.0f} frames/s  x{row['fps_ratio']:.2f}  "
-              f"collect {row['collect_fraction']:.0%} ({row['collect_s_median']:.2f} s; update "
-              f"{row['update_s_median']:.2f} s)")
+        line = (f"{row['setting']:40s} {row['fps_median']:8.0f} frames/s  x{row['fps_ratio']:.2f}  "
+                f"collect {row['collect_fraction']:.0%} ({row['collect_s_median']:.2f} s; update "
+                f"{row['update_s_median']:.2f} s)")
+        if args.with_eval:
+            row["fps_with_eval_ratio"] = row["fps_with_eval_median"] / rows[0]["fps_with_eval_median"]
+            line += (f"  with evaluation {row['fps_with_eval_median']:.0f} frames/s "
+                     f"x{row['fps_with_eval_ratio']:.2f} (evaluation {row['eval_s_median']:.2f} s "
+                     f"every {row['eval_every']})")
+        print(line)
     out = args.out or OUT_DIR / f"train_throughput-{args.task}-{args.model}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"task": args.task, "model": args.model, "iterations": args.iterations,

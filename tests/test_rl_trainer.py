@@ -18,6 +18,7 @@ from omegaconf import OmegaConf
 from hepi.eval import evaluate
 from hepi.graph import stack_graphs
 from hepi.rl import train_cli
+from hepi.rl.episodes import run_episodes
 from hepi.rl.logger import read_log
 from hepi.rl.memory import keep_freed_memory
 from hepi.rl.trainer import Trainer, TrainingDiverged
@@ -191,8 +192,8 @@ def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
 def test_collection_forward_over_two_processes_matches_one_process():
     """Trainer.act with processes=2 (the worker computing the later shard of the envs: 2 of 3) gives
     one process's mean, std and value; after a step of the shared parameters the worker's outputs
-    follow it, and a batch of another size gets new shared buffers."""
-    split = Trainer(_cfg("processes=2"), run_dir=None, progress=False)
+    follow it, and a batch of another size gets new shared buffers; evaluate() acts through it."""
+    split = Trainer(_cfg("processes=2", "eval.num_envs=3"), run_dir=None, progress=False)
     try:
         obs = split.normalizer(split.obs)
         for graph in (obs, stack_graphs([obs, obs]), obs):
@@ -203,6 +204,12 @@ def test_collection_forward_over_two_processes_matches_one_process():
             for a, b in zip(want, got, strict=True):
                 assert b.shape == a.shape
                 torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
+        # the trainer's evaluation acts through the same split: one process's episodes
+        got = split.evaluate()
+        want = run_episodes(split._eval_task, split.policy, split.normalizer)
+        assert got.keys() == want.keys() and got["num_episodes"] == 3
+        for k in want:
+            assert got[k] == pytest.approx(want[k], rel=1e-4, abs=1e-5), k
     finally:
         split.close()
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import torch
-from torch import nn
+from torch import Tensor, nn
 
 from hepi.graph import Graph
 from hepi.rl.normalize import VecNormalizer
@@ -13,10 +13,13 @@ from hepi.rl.normalize import VecNormalizer
 
 @torch.no_grad()
 def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str = "cpu",
-                 transform: Callable[[Graph], Graph] | None = None) -> dict[str, float]:
+                 transform: Callable[[Graph], Graph] | None = None,
+                 mean_action: Callable[[Graph], Tensor] | None = None) -> dict[str, float]:
     """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
     the policy's mean on frozen normalization statistics. ``transform`` maps each raw observation
     before normalization (e.g. the observation noise of :mod:`hepi.eval.noise`); None: unchanged.
+    ``mean_action`` maps the normalized graph (on ``device``) to the policy's mean [B, *action_shape]
+    (the trainer's: split over its update processes); None: ``policy.mean_std(graph)[0]``.
 
     Returns return_mean, return_std (undiscounted, over envs), success_rate (at the episode's
     last step), num_episodes, term/<name>: each raw (unweighted) reward term summed over the
@@ -32,7 +35,8 @@ def run_episodes(task, policy: nn.Module, normalizer: VecNormalizer, device: str
     info = {}
     for _ in range(task.spec.horizon):
         seen = obs if transform is None else transform(obs)
-        mean, _ = policy.mean_std(normalizer(seen).to(device))
+        graph = normalizer(seen).to(device)
+        mean = policy.mean_std(graph)[0] if mean_action is None else mean_action(graph)
         obs, reward, terminated, truncated, info = task.step(mean.float().cpu())
         ret += reward.double()
         for k, v in info["reward_terms"].items():

@@ -270,7 +270,8 @@ class Trainer:
             ev, task = self.cfg["eval"], self.cfg["task"]
             self._eval_task = hepi.make(task["id"], ev["num_envs"], seed=ev["seed"], **self.physics,
                                         **task["options"])
-        return run_episodes(self._eval_task, self.policy, self.normalizer, str(self.device))
+        return run_episodes(self._eval_task, self.policy, self.normalizer, str(self.device),
+                            mean_action=lambda graph: self.act(graph)[0])
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
