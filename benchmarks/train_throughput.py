@@ -14,9 +14,10 @@ fixed scenes) and reports frames/s with evaluation: each evaluation's seconds di
 ``eval.every``, the share of an evaluation a run spends per iteration, added to the iteration's.
 
 ``--capacity`` also measures what the host gives two processes at once, before and after the
-settings: a fixed one-thread GEMM + GELU loop alone, then two copies side by side; the ratio of
-their throughputs (2.0 on two free cores) is the ceiling of any two-core setting in the same run
-(on a shared VM it varies with the neighbours).
+settings: a fixed one-thread GEMM + GELU loop alone, then two copies side by side, and the same
+for the update's own work (HEPi at the preset's size, forward + backward of 64 graphs: half a
+minibatch, each update process's share); the ratio of their throughputs (2.0 on two free cores) is
+the ceiling of any two-core setting in the same run (on a shared VM it varies with the neighbours).
 
 Writes benchmarks/results/train_throughput-<task>-<model>.json.
 """
@@ -48,15 +49,47 @@ print(time.perf_counter() - start)
 """
 
 
-def parallel_capacity() -> dict[str, float]:
-    """Seconds of the probe alone and of two copies at once (the slower), and the throughput ratio."""
-    def run(n: int) -> float:
-        procs = [subprocess.Popen([sys.executable, "-c", PROBE], stdout=subprocess.PIPE, text=True)
+# the update's own work: forward + backward of 64 graphs (half the sliding preset's minibatch, each
+# of two update processes' share) of the model at the preset's size; argv: task, model, its options
+MODEL_PROBE = """
+import json, sys, time, torch
+from hepi.nn import make_policy
+from hepi.nn.synthetic import random_graph
+from hepi.rl.memory import keep_freed_memory
+from hepi.tasks.registry import spec
+torch.set_num_threads(1)
+keep_freed_memory()
+task = spec(sys.argv[1])
+policy = make_policy(sys.argv[2], task, **json.loads(sys.argv[3]))
+graph = random_graph(task, 64, min_real=task.num_obj)
+def step():
+    mean, std = policy.mean_std(graph)
+    (mean.square().sum() + std.sum()).backward()
+step()
+start = time.perf_counter()
+for _ in range(20):
+    step()
+print(time.perf_counter() - start)
+"""
+
+
+def parallel_capacity(cfg: dict) -> dict[str, float]:
+    """Per probe (a GEMM + GELU loop; forward + backward of 64 graphs of the model of ``cfg``, a
+    trainer's config, on its task): seconds alone and of two copies at once (the slower), and the
+    throughput ratio."""
+    model = [cfg["task"]["id"], cfg["model"]["name"], json.dumps(cfg["model"]["options"])]
+
+    def run(code: str, n: int) -> float:
+        procs = [subprocess.Popen([sys.executable, "-c", code, *model], stdout=subprocess.PIPE, text=True)
                  for _ in range(n)]
         return max(float(p.communicate()[0]) for p in procs)
 
-    alone, together = run(1), run(2)
-    return {"alone_s": alone, "two_at_once_s": together, "ratio": 2 * alone / together}
+    out = {}
+    for name, code in (("", PROBE), ("model_", MODEL_PROBE)):
+        alone, together = run(code, 1), run(code, 2)
+        out.update({f"{name}alone_s": alone, f"{name}two_at_once_s": together,
+                    f"{name}ratio": 2 * alone / together})
+    return out
 
 
 def make_trainer(task: str, model: str, overrides: list[str]) -> Trainer:
@@ -96,8 +129,8 @@ def main() -> None:
     if any(o.startswith("threads=") for s in settings for o in s.split()):
         parser.error("threads= is process-wide (each trainer sets it when built): compare thread counts "
                      "in separate runs; shards=N is per trainer")
-    capacity = [parallel_capacity()] if args.capacity else []
     trainers = [make_trainer(args.task, args.model, s.split()) for s in settings]
+    capacity = [parallel_capacity(trainers[0].cfg)] if args.capacity else []
     for t in trainers:  # warm-up: first-call allocations and kernel builds
         time_iteration(t, args.with_eval)
     times: list[list[dict[str, float]]] = [[] for _ in settings]
@@ -105,9 +138,10 @@ def main() -> None:
         for i, t in enumerate(trainers):
             times[i].append(time_iteration(t, args.with_eval))
     if args.capacity:
-        capacity.append(parallel_capacity())
-        print("host capacity, two processes against one: " + ", ".join(f"x{c['ratio']:.2f}" for c in capacity)
-              + " (before, after)")
+        capacity.append(parallel_capacity(trainers[0].cfg))
+        print("host capacity, two processes against one (before, after): GEMM probe "
+              + ", ".join(f"x{c['ratio']:.2f}" for c in capacity) + "; the model's half minibatch "
+              + ", ".join(f"x{c['model_ratio']:.2f}" for c in capacity))
     rows = []
     for setting, ts, trainer in zip(settings, times, trainers, strict=True):
         fps = [x["frames"] / (x["collect_s"] + x["update_s"]) for x in ts]

@@ -83,6 +83,24 @@ def test_kl_eta_solver_converges_for_extreme_ratios():
     torch.testing.assert_close(c, torch.full_like(c, 0.0025), rtol=1e-6, atol=0)
 
 
+@pytest.mark.parametrize(("spread", "bound"), [(0.01, 1e-5), (0.3, 1e-4), (0.3, 5e-3), (3.0, 5e-3),
+                                               (3.0, 0.1), (8.0, 1e-4), (8.0, 0.1)])
+def test_kl_root_matches_plain_bisection(spread, bound):
+    """The safeguarded Newton root t of g(t) = bound equals 100 plain bisection steps on [0, 1]
+    (an independent root finder: monotone g, no derivative), to round-off."""
+    g = torch.Generator().manual_seed(1)
+    rho = torch.exp(spread * torch.randn(2048, 3, generator=g, dtype=torch.float64))
+    rho = rho[trpl.kl.cov_part(1 / rho, torch.ones_like(rho)) > bound]  # states outside the bound
+    assert len(rho) > 100
+    lo, hi = torch.zeros(len(rho), dtype=torch.float64), torch.ones(len(rho), dtype=torch.float64)
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        step = mid[:, None] * (rho - 1)
+        above = 0.5 * (1 / (1 + step) - 1 + torch.log1p(step)).sum(-1) > bound
+        hi, lo = torch.where(above, mid, hi), torch.where(above, lo, mid)
+    torch.testing.assert_close(trpl.kl._solve_t(rho, bound), 0.5 * (lo + hi), rtol=1e-9, atol=0)
+
+
 def test_w2_and_frobenius_closed_forms():
     mean, var, om, ov = _gaussians(40, 0.5)
     # W2: std interpolation; the std ratio shrinks towards 1 by one factor per state

@@ -9,8 +9,14 @@ with eta the root of cov_part(Sigma~, Sigma_old) = bound. We solve for t = 1 / (
 (0, 1]: in units of the old precision, the projected precision is 1 + t (rho - 1) with
 rho = Sigma_old / Sigma (per dimension), and
     g(t) = 0.5 sum_i [1 / u_i - 1 + log u_i],  u_i = 1 + t (rho_i - 1),
-rises monotonically from g(0) = 0 to g(1) = cov part, so bisection on [0, 1] brackets the
-root; Newton steps polish it. The root is differentiated implicitly:
+rises monotonically from g(0) = 0 to g(1) = cov part, so [0, 1] brackets the root. Safeguarded
+Newton finds it: from t0 = sqrt(4 bound / sum (rho_i - 1)^2) (g's expansion at 0 is
+0.25 t^2 sum (rho_i - 1)^2), each step narrows the bracket by the sign of g(t) - bound and takes
+the Newton step where it lands inside the bracket, the bracket's midpoint where not (g is not
+convex in t, so Newton alone may leave [0, 1]); it stops when every state's g(t) - bound (or its
+step) is at round-off, and one more Newton step polishes the root (4-8 steps in all, where 60
+bisection steps + 4 Newton steps took 64).
+The root is differentiated implicitly:
     dt/drho_i = -(dg/drho_i) / (dg/dt) = -t (rho_i - 1) / u_i^2 / sum_j (rho_j - 1)^2 / u_j^2.
 The covariance projection (root, implicit gradient) runs in float64, the mean projection in the
 inputs' dtype; both batched over states, on any device.
@@ -23,8 +29,7 @@ from torch import Tensor
 
 from hepi.rl.trpl.common import maha, project_mean
 
-BISECTION_STEPS = 60  # bracket width 2^-60 in t
-NEWTON_STEPS = 4
+MAX_STEPS = 80  # a bound only: bisection alone would narrow the bracket to 2^-80 (typically 4-6 steps)
 
 
 def mean_part(mean: Tensor, old_mean: Tensor, old_var: Tensor) -> Tensor:
@@ -43,22 +48,33 @@ def _g(t: Tensor, rho: Tensor) -> Tensor:
     return 0.5 * (1.0 / u - 1.0 + torch.log(u)).sum(-1)
 
 
+def _slope(t: Tensor, rho: Tensor) -> Tensor:
+    """dg/dt = 0.5 sum_i t (rho_i - 1)^2 / u_i^2."""
+    u = 1.0 + t[..., None] * (rho - 1.0)
+    return 0.5 * (t[..., None] * (rho - 1.0) ** 2 / u**2).sum(-1)
+
+
 def _solve_t(rho: Tensor, bound: float) -> Tensor:
     """The t in (0, 1] with g(t) = bound, for states with g(1) > bound; rho [..., D] float64."""
     lo = torch.zeros(rho.shape[:-1], dtype=rho.dtype, device=rho.device)
     hi = torch.ones_like(lo)
-    for _ in range(BISECTION_STEPS):
-        mid = 0.5 * (lo + hi)
-        above = _g(mid, rho) > bound
-        hi = torch.where(above, mid, hi)
-        lo = torch.where(above, lo, mid)
-    t = 0.5 * (lo + hi)
-    for _ in range(NEWTON_STEPS):
-        u = 1.0 + t[..., None] * (rho - 1.0)
-        slope = 0.5 * (t[..., None] * (rho - 1.0) ** 2 / u**2).sum(-1)
-        step = (_g(t, rho) - bound) / slope.clamp_min(torch.finfo(rho.dtype).tiny)
-        t = torch.where(torch.isfinite(step), (t - step).clamp(lo, hi), t)
-    return t
+    t = (4.0 * bound / ((rho - 1.0) ** 2).sum(-1)).sqrt().clamp(0.0, 1.0)
+    eps = torch.finfo(rho.dtype).eps
+    tol = 4 * eps * rho.shape[-1]  # g's round-off: each of its D terms cancels 1 / u against 1
+    for _ in range(MAX_STEPS):
+        excess = _g(t, rho) - bound
+        above = excess > 0
+        hi = torch.where(above, t, hi)
+        lo = torch.where(above, lo, t)
+        newton = t - excess / _slope(t, rho).clamp_min(torch.finfo(rho.dtype).tiny)
+        inside = torch.isfinite(newton) & (newton > lo) & (newton < hi)
+        step = torch.where(inside, newton, 0.5 * (lo + hi)) - t
+        root = excess.abs() <= tol  # t is the root: stays (a bisection step could move it away)
+        t = torch.where(root, t, t + step)
+        if bool((root | (step.abs() <= 4 * eps * t)).all()):
+            break
+    polished = t - (_g(t, rho) - bound) / _slope(t, rho).clamp_min(torch.finfo(rho.dtype).tiny)
+    return torch.where(torch.isfinite(polished), polished.clamp(lo, hi), t)  # a last Newton step
 
 
 class _RootT(torch.autograd.Function):
