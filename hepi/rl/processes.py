@@ -12,9 +12,10 @@ gave two processes 1.9x (docs/RESULTS.md). Here every worker is a process of its
   the minibatch's indices;
 - it computes its shard's loss and backward, writes its gradients into a shared buffer, which the
   trainer adds to its own, and returns its (detached) statistics;
-- in collection, it computes the policy and critic of its shard of the envs' observation each step
-  (``forward``): the trainer copies the shard into a shared graph, the worker writes the mean, std
-  and value into shared outputs (allocated once, again only if the observation's shapes change).
+- in collection and the trainer's evaluations, it computes the policy and critic of its shard of
+  the envs' observation each step (``forward``): the trainer copies the shard into a shared graph,
+  the worker writes the mean, std and value into shared outputs (allocated once, again only if the
+  observation's shapes change: collection's and evaluation's env counts each re-share them).
 
 Shards and their loss weights are those of ShardedBackward (contiguous, weighted by size), so the
 summed gradient is that of the minibatch's mean loss. CPU only.
