@@ -95,8 +95,7 @@ class TrainConfig:
     """torch device of the networks and updates: cpu | cuda | cuda:N (observations go there once a step)."""
     autocast: bool = False
     """Networks' forward passes under torch.autocast in bfloat16 on ``device`` (mixed precision; the
-    objectives stay float32/64): collection, updates and the trainer's evaluations (``hepi eval``
-    runs in float32). On the CPU the models' ``precision`` option is the faster way."""
+    objectives stay float32/64). On the CPU the models' ``precision`` option is the faster way."""
     backend: str = "mujoco"
     """Physics: mujoco (MuJoCo's C engine on CPU threads) | mujoco-warp (MuJoCo Warp; the warp extra)."""
     warp_device: str | None = None

@@ -265,13 +265,16 @@ class Trainer:
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self) -> dict[str, float]:
-        """Mean-action episodes on the fixed evaluation scenes (cfg["eval"]: num_envs, seed)."""
+        """Mean-action episodes on the fixed evaluation scenes (cfg["eval"]: num_envs, seed); with
+        update processes each step's forward is split over them (``act``; its value goes unused),
+        else the policy alone computes the mean."""
         if self._eval_task is None:
             ev, task = self.cfg["eval"], self.cfg["task"]
             self._eval_task = hepi.make(task["id"], ev["num_envs"], seed=ev["seed"], **self.physics,
                                         **task["options"])
+        split = None if self.processes is None else (lambda graph: self.act(graph)[0])
         return run_episodes(self._eval_task, self.policy, self.normalizer, str(self.device),
-                            mean_action=lambda graph: self.act(graph)[0])
+                            mean_action=split)
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
