@@ -29,7 +29,7 @@ from torch import Tensor
 
 from hepi.rl.trpl.common import maha, project_mean
 
-MAX_STEPS = 80  # a bound only: bisection alone would narrow the bracket to 2^-80 (typically 4-6 steps)
+MAX_STEPS = 80  # a bound only: bisection alone would narrow the bracket to 2^-80 (typically 4-8 steps)
 
 
 def mean_part(mean: Tensor, old_mean: Tensor, old_var: Tensor) -> Tensor:
