@@ -11,6 +11,7 @@ from hepi.nn import kernels
 from hepi.nn.kernels import fibre_mix, gelu_mlp, spatial_conv
 
 D64 = torch.float64
+KEEP = (kernels.KEEP_BYTES, 0)  # intermediates kept from the forward pass, or recomputed in backward
 
 
 def _grads(out, inputs, g):
@@ -30,10 +31,12 @@ def _reference_conv(poly, embed, kernel, x, idx, valid):
     return (k * xs * valid[..., None, None]).sum(2)
 
 
+@pytest.mark.parametrize("keep", KEEP)
 @pytest.mark.parametrize("complete", (False, True))
 @pytest.mark.parametrize("block_rows", (1 << 19, 40))
-def test_spatial_conv_matches_plain_autograd(complete, block_rows, monkeypatch):
+def test_spatial_conv_matches_plain_autograd(complete, block_rows, keep, monkeypatch):
     monkeypatch.setattr(kernels, "BLOCK_ROWS", block_rows)  # 40 rows: many blocks of one graph
+    monkeypatch.setattr(kernels, "KEEP_BYTES", keep)
     g = torch.Generator().manual_seed(0)
     B, Ns, K, O, P, H, C = 5, 7, 3, 4, 6, 8, 5
     embed = torch.nn.Sequential(torch.nn.Linear(P, H), torch.nn.GELU(), torch.nn.Linear(H, H),
@@ -58,6 +61,30 @@ def test_spatial_conv_matches_plain_autograd(complete, block_rows, monkeypatch):
         torch.testing.assert_close(a, b)
 
 
+@pytest.mark.parametrize("complete", (False, True))
+def test_a_second_backward_recomputes_what_the_first_used_from_the_forward_pass(complete, monkeypatch):
+    """retain_graph: the first backward reads the kept intermediates, the second recomputes them;
+    both give the same gradients."""
+    monkeypatch.setattr(kernels, "BLOCK_ROWS", 40)
+    g = torch.Generator().manual_seed(5)
+    B, Ns, K, O, P, H, C = 4, 6, 3, 4, 6, 8, 5
+    embed = torch.nn.Sequential(torch.nn.Linear(P, H), torch.nn.GELU(), torch.nn.Linear(H, H),
+                                torch.nn.GELU()).to(D64)
+    kernel = torch.nn.Linear(H, C, bias=False).to(D64)
+    x = torch.randn(B, Ns, O, C, generator=g, dtype=D64, requires_grad=True)
+    valid = (torch.rand(B, 2 if complete else Ns, Ns if complete else K, generator=g) > 0.3).to(D64)
+    idx = None if complete else torch.where(valid > 0, torch.randint(0, Ns, valid.shape, generator=g), Ns)
+    poly = torch.randn(*valid.shape, O, P, generator=g, dtype=D64)
+    params = [x, *embed.parameters(), kernel.weight]
+    out = spatial_conv(poly, embed, kernel, x, idx, valid)
+    assert len(out.grad_fn.kept) > 1  # several blocks kept
+    grad = torch.randn(out.shape, generator=g, dtype=D64)
+    first = torch.autograd.grad(out, params, grad, retain_graph=True)
+    assert out.grad_fn.kept is None
+    for a, b in zip(first, torch.autograd.grad(out, params, grad), strict=True):
+        torch.testing.assert_close(a, b)
+
+
 def test_fibre_mix_matches_einsum_and_gradcheck():
     g = torch.Generator().manual_seed(1)
     x = torch.randn(2, 3, 5, 4, generator=g, dtype=D64, requires_grad=True)
@@ -68,10 +95,12 @@ def test_fibre_mix_matches_einsum_and_gradcheck():
     assert torch.autograd.gradcheck(fibre_mix, (x, k, bias))
 
 
+@pytest.mark.parametrize("keep", KEEP)
 @pytest.mark.parametrize("out_gelu", (False, True))
 @pytest.mark.parametrize("block_rows", (1 << 19, 1))
-def test_gelu_mlp_matches_the_sequential_and_gradcheck(out_gelu, block_rows, monkeypatch):
+def test_gelu_mlp_matches_the_sequential_and_gradcheck(out_gelu, block_rows, keep, monkeypatch):
     monkeypatch.setattr(kernels, "BLOCK_ROWS", block_rows)  # 1: blocks of 10 rows
+    monkeypatch.setattr(kernels, "KEEP_BYTES", keep)
     g = torch.Generator().manual_seed(2)
     first, second = torch.nn.Linear(3, 6).to(D64), torch.nn.Linear(6, 2).to(D64)
     x = torch.randn(4, 7, 3, generator=g, dtype=D64, requires_grad=True)
@@ -201,13 +230,16 @@ def test_planar_frames_turn_edge_monomials_into_the_invariants_at_every_orientat
     torch.testing.assert_close(from_edges, invariants, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("keep", KEEP)
 @pytest.mark.parametrize("block_rows", (1 << 19, 40))
 @pytest.mark.parametrize(("per_edge", "share"), ((False, True), (True, True), (True, False)))
-def test_spatial_conv_with_reverse_pairs_matches_plain_autograd(block_rows, per_edge, share, monkeypatch):
+def test_spatial_conv_with_reverse_pairs_matches_plain_autograd(block_rows, per_edge, share, keep,
+                                                                monkeypatch):
     """Shared reverse kernels and/or the invariants per edge (frames) instead of per edge-orientation row."""
     from hepi.nn.geometry import orientation_grid, planar_frames, polynomial_features, reverse_pairs
 
     monkeypatch.setattr(kernels, "BLOCK_ROWS", block_rows)
+    monkeypatch.setattr(kernels, "KEEP_BYTES", keep)
     g = torch.Generator().manual_seed(6)
     B, N, K, O, H, C = 6, 8, 3, 4, 8, 5
     nbr = _knn_neighbourhood(B, N, K, g)

@@ -1,10 +1,11 @@
 """Memory-lean autograd functions for the hot path of the fibre-bundle convolution.
 
-Plain autograd keeps every [B, Nd, K, O, C] intermediate of a convolution (the per-edge kernel,
-the gathered sender features, activations) alive until the backward pass. These functions save
-only their inputs and recompute the cheap intermediates in backward, in blocks of graphs, so the
-largest temporaries are ``block`` graphs wide. Each matches the plain composition exactly
-(tests/test_nn_kernels.py checks values and gradients against it).
+Work runs in blocks of graphs (rows), so that the temporaries of a block stay in cache. What
+backward needs of a block (the per-edge kernel, the gathered sender features, activations) is kept
+from the forward pass when a call's intermediates fit ``KEEP_BYTES``, and otherwise recomputed in
+backward from the saved inputs, so that large batches (the paper's) need memory for one block at a
+time only. Each function matches the plain composition exactly either way (tests/test_nn_kernels.py
+checks values and gradients against it).
 
 Precision: each function takes ``compute``, the dtype of its GEMMs and elementwise work (None =
 the input's dtype). With ``torch.bfloat16`` the inputs and weights are rounded to bfloat16 block by
@@ -34,6 +35,9 @@ SERIAL_BLOCK_BYTES = 1 << 21
 # On a GPU, blocks only bound the memory (each block is a few kernel launches; a launch of fewer
 # rows leaves the device idle): 2^21 rows of 64 float32 take 512 MiB.
 CUDA_BLOCK_ROWS = 1 << 21
+# A call keeps its intermediates for backward (instead of recomputing them) when they take at most
+# this many bytes: a convolution keeps about 5 [rows, C] float32 tensors per edge-orientation row.
+KEEP_BYTES = 1 << 29
 SLOT_ADDS = 8  # neighbourhoods of up to this many slots sum their messages by adds (_sum_slots)
 ROW_QUANTUM = 256  # shared-kernel rows are padded to a multiple of this (see _KernelRows)
 
@@ -143,7 +147,7 @@ class SpatialConv(Function):
     x [B, Ns, O, C]; idx [B, Nd, K] long indices into x (Ns = a zero row; ``valid`` None), or
     None = complete (K = Ns, ``valid`` [B, Nd, K] float). ``compute``: see the module docstring.
     ``pairs``: a hepi.nn.geometry.ReversePairs of idx (kernels evaluated on its canonical rows only).
-    Saves only its inputs.
+    Saves its inputs, and each block's activations, kernel and senders when they fit KEEP_BYTES.
     """
 
     @staticmethod
@@ -157,13 +161,24 @@ class SpatialConv(Function):
         ws = _Workspace(cdt, x.device)
         mlp, wk_c = _SpatialBasis(ws, w1, b1, w2, b2, cdt), wk.to(cdt)
         senders, rows = _Senders(x, idx, valid, ws), _KernelRows(poly, O, pairs, ws)
+        widths = 2 * w2.shape[1] + 2 * w2.shape[0] + 2 * C  # h1, a1, h2, basis, kernel, senders
+        keep = _keeps(B * Nd * K * O * widths * cdt.itemsize, w1, b1, w2, b2, wk, x)
+        ctx.kept = [] if keep else None
         for s in _blocks(B, Nd * K * O, cdt, x.device):
             n = s.stop - s.start
+            if keep:  # this block's buffers stay with it
+                mlp.ws = rows.ws = senders.ws = _Workspace(cdt, x.device)
             basis = mlp.forward(rows.poly(s))
             with record_function("kernel_projection"):
                 kernel = rows.expand(torch.mm(basis, wk_c.T, out=rows.own(C))).view(n, Nd, K, O, C)
             with record_function("spatial_aggregation"):
-                _sum_slots(kernel.mul_(senders.block(s)), out[s])
+                xs = senders.block(s)
+                if keep:
+                    ctx.kept.append((mlp.state(), rows.state(), kernel, xs))
+                    message = torch.mul(kernel, xs, out=ws.take("message", n * Nd * K * O, C).view_as(xs))
+                else:
+                    message = kernel.mul_(xs)
+                _sum_slots(message, out[s])
         ctx.save_for_backward(poly, w1, b1, w2, b2, wk, x, idx, valid)
         ctx.compute, ctx.pairs = cdt, pairs
         return out
@@ -171,7 +186,7 @@ class SpatialConv(Function):
     @staticmethod
     def backward(ctx, grad: Tensor):
         poly, w1, b1, w2, b2, wk, x, idx, valid = ctx.saved_tensors
-        cdt = ctx.compute
+        cdt, kept, ctx.kept = ctx.compute, ctx.kept, None  # a second backward recomputes
         B, Nd, K = poly.shape[:3]
         O, (C, D) = x.shape[2], wk.shape
         d_wk = torch.zeros_like(wk)
@@ -180,24 +195,38 @@ class SpatialConv(Function):
         senders = _Senders(x, idx, valid, ws, need_grad=ctx.needs_input_grad[6])
         rows = _KernelRows(poly, O, ctx.pairs, ws)
         grad = grad.contiguous()
-        for s in _blocks(B, Nd * K * O, cdt, x.device):
+        blocks = _blocks(B, Nd * K * O, cdt, x.device)
+        for s, block in zip(blocks, kept or [None] * len(blocks), strict=True):
             n = s.stop - s.start
-            basis = mlp.forward(rows.poly(s))
+            if block is None:
+                basis, kernel, xs = mlp.forward(rows.poly(s)), None, senders.block(s)
+            else:
+                mlp.load(block[0])
+                rows.load(block[1])
+                senders.select(s)
+                basis, kernel, xs = mlp.basis, block[2], block[3]
             g = grad[s, :, None].to(cdt)  # [n, Nd, 1, O, C]
             with record_function("spatial_aggregation"):
-                d_kernel = ws.take("d_kernel", n * Nd * K * O, C)
-                torch.mul(senders.block(s), g, out=d_kernel.view(n, Nd, K, O, C))
+                d_kernel = torch.mul(xs, g, out=ws.take("d_kernel", n * Nd * K * O, C).view_as(xs))
             with record_function("kernel_projection"):
-                d_kernel = rows.reduce(d_kernel)
+                d_kernel = rows.reduce(d_kernel.view(-1, C))
                 _acc_mm(d_wk, d_kernel.T, basis)
                 d_basis = torch.mm(d_kernel, wk_c, out=ws.take("d_basis", basis.shape[0], D))
-                if senders.need_grad:
+                if senders.need_grad and kernel is None:
                     kernel = rows.expand(torch.mm(basis, wk_c.T, out=rows.own(C))).view(n, Nd, K, O, C)
             if senders.need_grad:
                 with record_function("spatial_aggregation"):
-                    senders.add_grad(s, kernel.mul_(g))
+                    d_xs = kernel.mul_(g) if block is None else torch.mul(
+                        kernel, g, out=ws.take("d_xs", n * Nd * K * O, C).view_as(kernel))
+                    senders.add_grad(s, d_xs)
             mlp.backward(d_basis)
         return None, *mlp.grads(), d_wk, senders.grad(), None, None, None, None
+
+
+def _keeps(nbytes: int, *params: Tensor) -> bool:
+    """Whether a call keeps ``nbytes`` of intermediates for backward: some input needs a gradient
+    and they fit KEEP_BYTES."""
+    return nbytes <= KEEP_BYTES and any(p.requires_grad for p in params)
 
 
 class _KernelRows:
@@ -234,6 +263,13 @@ class _KernelRows:
         rows = self.ws.take("canon", slots, Q * P, block.dtype, zeros=True)
         torch.index_select(block, 0, canon, out=rows[: c1 - c0])
         return rows.view(-1, P)
+
+    def state(self) -> tuple:
+        """What ``expand`` and ``reduce`` read of the block last selected by ``poly``."""
+        return self.full, self.num, getattr(self, "map", None)
+
+    def load(self, state: tuple) -> None:
+        self.full, self.num, self.map = state
 
     def own(self, C: int) -> Tensor:
         """The kernel buffer of the evaluated rows: [num, C]."""
@@ -282,10 +318,16 @@ class _Senders:
             x = self.ws.take("x", n * Ns, O * C).view(n, 1, Ns, O, C).copy_(self.x[s, None])  # cast
             out = self.ws.take("xs", n * Nd * Ns, O * C).view(n, Nd, Ns, O, C)
             return torch.mul(x, self.valid[s], out=out)
+        self.select(s)
         Nd, K = self.idx.shape[1:]
-        self.flat = self.flat_all[s.start * Nd * K: s.stop * Nd * K]
         xs = torch.index_select(self.rows, 0, self.flat, out=self.ws.take("xs", n * Nd * K, O * C))
         return xs.view(n, Nd, K, O, C)
+
+    def select(self, s: slice) -> None:
+        """Make block ``s`` the one ``add_grad`` adds to (``block`` does it too)."""
+        if self.idx is not None:
+            Nd, K = self.idx.shape[1:]
+            self.flat = self.flat_all[s.start * Nd * K: s.stop * Nd * K]
 
     def add_grad(self, s: slice, d_xs: Tensor) -> None:
         """Accumulate the gradient of block ``s``'s slots, d_xs [n, Nd, K, O, C] (unmasked)."""
@@ -310,7 +352,8 @@ class _SpatialBasis:
     The first layer may hold R stacked layers (w1 [R H, P]): each input row then gives R rows.
     The first bias rides in its GEMM: p gets a ones column (and a zero column: an even inner size
     for the bfloat16 kernels), W1 the column b1. ``backward`` accumulates the weight gradients of
-    the block last run by ``forward``; ``grads()`` returns d_w1, d_b1, d_w2, d_b2.
+    the block last run by ``forward`` (or restored by ``load``); ``grads()`` returns d_w1, d_b1,
+    d_w2, d_b2.
     """
 
     def __init__(self, ws: _Workspace, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor, dtype: torch.dtype):
@@ -334,12 +377,20 @@ class _SpatialBasis:
         self.h1 = torch.mm(p, self.w1.T, out=ws.take("h1", rows, H).view(n, -1)).view(rows, H)
         self.a1 = _gelu(self.h1, ws.take("a1", rows, H))
         self.h2 = torch.addmm(self.b2, self.a1, self.w2.T, out=ws.take("h2", rows, D))
-        return _gelu(self.h2, ws.take("basis", rows, D))
+        self.basis = _gelu(self.h2, ws.take("basis", rows, D))
+        return self.basis
+
+    def state(self) -> dict[str, Tensor]:
+        """The activations of the block last run by ``forward`` (what ``backward`` reads)."""
+        return {name: getattr(self, name) for name in ("p", "h1", "a1", "h2", "basis")}
+
+    def load(self, state: dict[str, Tensor]) -> None:
+        self.__dict__.update(state)
 
     @record_function("basis_mlp")
     def backward(self, d_basis: Tensor) -> None:
         ws, rows, H = self.ws, d_basis.shape[0], self.H
-        d_h2 = _gelu_backward(d_basis, self.h2, self.h2)  # in place: h2 is not needed after this
+        d_h2 = _gelu_backward(d_basis, self.h2, d_basis)  # in place: d_basis is not needed after this
         _acc_mm(self.d_w2, d_h2.T, self.a1)
         _acc_colsum(self.d_b2, d_h2)
         d_a1 = torch.mm(d_h2, self.w2, out=ws.take("d_a1", rows, H))
@@ -428,8 +479,8 @@ def _block_diagonal(kt: Tensor) -> Tensor:
 class GeluMLP(Function):
     """y = W2 gelu(W1 x + b1) + b2, then gelu(y) if ``out_gelu``; saves its inputs (and y) only.
 
-    Rows are processed in blocks: the hidden pre-activations and activations exist one block at a
-    time and are recomputed in backward (a GEMM from x is cheaper than a saved [rows, H] tensor).
+    Rows are processed in blocks. The hidden pre-activations and activations are kept for backward
+    when they fit KEEP_BYTES, else they exist one block at a time and backward recomputes them.
     """
 
     @staticmethod
@@ -442,11 +493,14 @@ class GeluMLP(Function):
         y = rows.new_empty(rows.shape[0], w2.shape[0], dtype=cdt)
         blocks = _row_blocks(rows.shape[0], H, cdt, rows.device)
         ws = _Workspace(cdt, x.device)
+        keep = _keeps(2 * rows.shape[0] * H * cdt.itemsize, rows, w1, b1, w2, b2)
+        hidden = [rows.new_empty(rows.shape[0], H, dtype=cdt) for _ in range(2)] if keep else None
         for s in blocks:
             n = s.stop - s.start
-            h1 = torch.addmm(b1_c, rows[s].to(cdt), w1_c.T, out=ws.take("h1", n, H))
-            torch.addmm(b2_c, _gelu(h1, ws.take("a1", n, H)), w2_c.T, out=y[s])
-        ctx.out_gelu, ctx.compute = out_gelu, cdt
+            h1, a1 = (t[s] for t in hidden) if keep else (ws.take("h1", n, H), ws.take("a1", n, H))
+            torch.addmm(b1_c, rows[s].to(cdt), w1_c.T, out=h1)
+            torch.addmm(b2_c, _gelu(h1, a1), w2_c.T, out=y[s])
+        ctx.out_gelu, ctx.compute, ctx.hidden = out_gelu, cdt, hidden
         ctx.save_for_backward(rows, w1, b1, w2, y if out_gelu else None)
         ctx.shape = x.shape
         out = F.gelu(y) if out_gelu else y
@@ -455,7 +509,7 @@ class GeluMLP(Function):
     @staticmethod
     def backward(ctx, grad: Tensor):
         rows, w1, b1, w2, y = ctx.saved_tensors
-        cdt = ctx.compute
+        cdt, hidden, ctx.hidden = ctx.compute, ctx.hidden, None  # a second backward recomputes
         H, D = w1.shape[0], w2.shape[0]
         w1_c, b1_c, w2_c = _cast(cdt, w1, b1, w2)
         grad = grad.reshape(-1, grad.shape[-1])
@@ -470,10 +524,14 @@ class GeluMLP(Function):
             g2 = _gelu_backward(g, y[s], ws.take("g2", n, D)) if ctx.out_gelu else g
             _acc_colsum(d_b2, g2)
             x_s = rows[s].to(cdt)
-            h1 = torch.addmm(b1_c, x_s, w1_c.T, out=ws.take("h1", n, H))
-            a1 = _gelu(h1, ws.take("a1", n, H))
+            if hidden is None:
+                h1 = torch.addmm(b1_c, x_s, w1_c.T, out=ws.take("h1", n, H))
+                a1 = _gelu(h1, ws.take("a1", n, H))
+            else:
+                h1, a1 = (t[s] for t in hidden)
             _acc_mm(d_w2, g2.T, a1)
-            d_h1 = _gelu_backward(torch.mm(g2, w2_c, out=ws.take("d_a1", n, H)), h1, h1)
+            d_a1 = torch.mm(g2, w2_c, out=ws.take("d_a1", n, H))
+            d_h1 = _gelu_backward(d_a1, h1, d_a1)
             _acc_mm(d_w1, d_h1.T, x_s)
             _acc_colsum(d_b1, d_h1)
             if d_x is not None:
