@@ -23,7 +23,9 @@ N_VERTICES = 80
 LENGTH = 10.0  # m
 ROPE_YAW_RANGE = (np.pi / 4, np.pi / 2)  # rad, |yaw| range, either sign
 TARGET_YAW_RANGE = np.pi / 2  # rad
-SUCCESS_RMS = 0.3  # m
+# m: ours (the paper reports return only), 10% of the rope's length; an open-loop search on the
+# simulator reaches it on 5 of 8 scenes, none reaches 0.3 m (docs/TASKS.md, Rope-Shaping)
+SUCCESS_RMS = 1.0
 TARGET_RADIUS = 0.02  # m, the drawn W's capsule radius
 
 
