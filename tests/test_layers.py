@@ -12,7 +12,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "hepi"
 # layer of each top-level name of the package; the package itself (hepi.make) is the task registry
 LAYERS = {"graph": "core", "spec": "core", "tasks": "tasks", "": "tasks", "nn": "nn", "rl": "rl",
-          "eval": "eval", "cli": "cli", "bench": "cli"}
+          "eval": "eval", "cli": "cli", "bench": "cli", "pyg": "core", "gym": "tasks", "torchrl": "tasks"}
 # what a module of each layer may import (its own layer included)
 ALLOWED = {
     "core": {"core"},

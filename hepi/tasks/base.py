@@ -32,8 +32,10 @@ order). reward = dt * sum_k w_k term_k with dt = env_dt() = DECIMATION * PHYSICS
 "last" weights on the final N_LAST steps of the episode. No task ends an episode early, so
 ``terminated`` is all-False; all envs share one episode clock, and at the horizon (a time limit)
 ``truncated`` is all-True and every env is reset (new scenes from the task's RNG, then the
-warm-up), so the returned obs is the first obs of the new episodes. ``reset()``
-re-seeds the RNG, so it gives the same scenes every time. An env whose physics blows up
+warm-up), so the returned obs is the first obs of the new episodes (with ``keep_final_obs`` set,
+``final_obs`` holds the observation of the step before that reset: the Gymnasium and TorchRL
+adapters hand it out). ``reset()`` re-seeds the RNG, so it gives the same scenes every time;
+``reset_episodes()`` draws the next scenes of the RNG as it stands. An env whose physics blows up
 (MuJoCo warning, non-finite or huge qpos/qvel) is reset to a new scene in place, keeps the
 shared clock, and is counted in ``info["instabilities"]`` and ``self.total_instabilities``.
 
@@ -98,6 +100,10 @@ class BatchedTask:
     all_ids: np.ndarray
     total_instabilities: int
     episode_step: int
+    # Set keep_final_obs to True to have step observe every env before an auto-reset (at the horizon or
+    # after a blow-up): final_obs is then that observation, or None in a step where no episode ended.
+    keep_final_obs: bool = False
+    final_obs: Graph | None = None
 
     def __init_subclass__(cls, **kwargs) -> None:
         """Reject OPTIONS whose names are BatchedTask attributes (or private), at class definition."""
@@ -194,9 +200,18 @@ class BatchedTask:
         """Rebuild what derives from the SCENE_STATE arrays after ``set_state`` (override)."""
 
     # ----------------------------------------------------------------- public API
-    def reset(self) -> Graph:
-        """Reset every env to scenes drawn from a freshly seeded RNG; returns the first obs."""
+    def reset(self, seed: int | None = None) -> Graph:
+        """Reset every env to scenes drawn from a freshly seeded RNG; returns the first obs.
+
+        seed: replaces ``self.seed`` (for this and later resets); None keeps it.
+        """
+        if seed is not None:
+            self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
+        return self.reset_episodes()
+
+    def reset_episodes(self) -> Graph:
+        """Start new episodes in every env with the next scenes of the RNG (no re-seed); the first obs."""
         self._reset_envs(self.all_ids)
         self.episode_step = 0
         return self.observe()
@@ -218,7 +233,8 @@ class BatchedTask:
         self.apply_action(self._to_3d(act))
         self.batch.step(nstep=self.DECIMATION)
         self.episode_step += 1
-        unstable = self._recover_instabilities()
+        time_limit = self.episode_step >= self.HORIZON
+        unstable = self._recover_instabilities(time_limit)
         prev = self._prev_action
         prev[unstable] = act[unstable]  # a reset env has no action history
         terms = self.reward_terms(act, prev)
@@ -237,7 +253,6 @@ class BatchedTask:
             "instabilities": int(unstable.size),
             "episode_step": self.episode_step,
         }
-        time_limit = self.episode_step >= self.HORIZON
         if time_limit:
             self._reset_envs(self.all_ids)
             self.episode_step = 0
@@ -324,14 +339,17 @@ class BatchedTask:
     def _warning_counts(self) -> np.ndarray:
         return np.asarray(self.batch.warning)[:, :, 1].sum(axis=1)
 
-    def _recover_instabilities(self) -> np.ndarray:
-        """Reset envs that blew up this step; returns their ids."""
+    def _recover_instabilities(self, time_limit: bool = False) -> np.ndarray:
+        """Reset envs that blew up this step; returns their ids. With keep_final_obs, first observe
+        every env into final_obs when an episode ends this step (a blow-up, or ``time_limit``)."""
         warnings = self._warning_counts()
         bad = warnings != self._warnings
         # NaN compares False, so one bound check per array also catches NaN and inf
         bad |= ~(np.abs(self.qpos) <= QPOS_LIMIT).all(axis=1)
         bad |= ~(np.abs(self.qvel) <= QVEL_LIMIT).all(axis=1)
         ids = np.flatnonzero(bad)
+        if self.keep_final_obs:
+            self.final_obs = self.observe() if time_limit or ids.size else None
         if ids.size:
             self.total_instabilities += int(ids.size)
             self._reset_envs(ids)
