@@ -97,6 +97,20 @@ class Graph:
     def replace(self, **changes) -> Graph:
         return replace(self, **changes)
 
+    def to_pyg(self, k: int | None = None):
+        """The graph as a batched ``torch_geometric.data.HeteroData`` (real nodes, the edges networks
+        use; k: rebuild the object kNN with it). Needs torch-geometric; see hepi.pyg."""
+        from hepi.pyg import to_pyg
+
+        return to_pyg(self, k)
+
+    @staticmethod
+    def from_pyg(data) -> Graph:
+        """The Graph of a :meth:`to_pyg` HeteroData (padded slots zero); see hepi.pyg."""
+        from hepi.pyg import from_pyg
+
+        return from_pyg(data)
+
 
 def _mover(device: torch.device):
     """Tensor -> tensor on ``device``. To CUDA from the CPU: pinned, then an asynchronous copy (CUDA

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import torch
 from gymnasium import spaces
 
 from hepi.graph import Graph
@@ -72,8 +71,8 @@ def to_numpy(graph: Graph, obs_mode: str) -> dict | np.ndarray:
     """A batched Graph -> the batched observation (new arrays: [B, ...] per field, or [B, D] flat)."""
     if obs_mode == "flat":
         B = graph.batch_size
-        parts = [getattr(getattr(graph, n), f).reshape(B, -1) for n in FLAT_SETS for f in FIELDS]
-        return torch.cat([p.to(torch.float32) for p in parts], dim=1).numpy()
+        parts = [getattr(getattr(graph, n), f).numpy().reshape(B, -1) for n in FLAT_SETS for f in FIELDS]
+        return np.concatenate(parts, axis=1, dtype=np.float32)  # (numpy: torch.cat is slower here)
     out = {n: {f: getattr(getattr(graph, n), f).numpy().copy() for f in FIELDS} for n in NODE_SETS}
     edges = {k: v.numpy().copy() for k, v in graph.edges.items() if v is not None}
     if edges:
