@@ -10,7 +10,15 @@ Gymnasium ids ``hepi/<TaskName>-v0`` are registered once Gymnasium is imported (
 from hepi.gym import register_on_import
 from hepi.tasks.registry import list_tasks, make
 
-__all__ = ["make", "list_tasks"]
+__all__ = ["make", "list_tasks", "make_torchrl"]
 __version__ = "0.1.0"
+
+
+def make_torchrl(task_id: str, num_envs: int, seed: int = 0, **options):
+    """``num_envs`` envs of ``task_id`` as one batched TorchRL ``EnvBase`` (hepi.torchrl; needs torchrl)."""
+    from hepi.torchrl import HepiTorchRLEnv
+
+    return HepiTorchRLEnv(task_id, num_envs, seed, **options)
+
 
 register_on_import()
