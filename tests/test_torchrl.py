@@ -61,7 +61,8 @@ def test_hepi_and_the_critic_in_a_collector_and_ppo_loss():
     policy, critic = make_policy("hepi", env.task), make_critic(env.task)
     pi, v = actor(policy, env), value(critic, env)
     assert {id(p) for p in pi.parameters()} == {id(p) for p in policy.parameters()}
-    collector = Collector(env, pi, frames_per_batch=12, total_frames=12, auto_register_policy_transforms=False)
+    collector = Collector(env, pi, frames_per_batch=12, total_frames=12,
+                          auto_register_policy_transforms=False)
     batch = next(iter(collector))
     assert batch.batch_size == torch.Size([3, 4]) and batch["action"].shape == (3, 4, 1, 2, 2)
     loss = ClipPPOLoss(pi, v)
