@@ -145,6 +145,10 @@ def test_bad_input_gives_one_clear_line():
     with pytest.raises(ValueError) as err:
         gym.make("hepi/RigidSliding-v0", shape="plus")
     assert "unknown option" in one_line(err)
+    with pytest.raises(TypeError) as err, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Gymnasium's own warning: not in metadata["render_modes"]
+        gym.make("hepi/RigidSliding-v0", render_mode="rgb_array")
+    assert "do not render" in one_line(err)
     flat = gym.make("hepi/RigidSliding-v0", obs_mode="flat")
     flat.reset()
     with pytest.raises(ValueError) as err:

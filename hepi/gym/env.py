@@ -37,8 +37,10 @@ class HepiVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
-    def __init__(self, task: str, num_envs: int = 1, obs_mode: str = "dict", seed: int = 0, **options):
+    def __init__(self, task: str, num_envs: int = 1, obs_mode: str = "dict", seed: int = 0,
+                 render_mode: str | None = None, **options):
         check_obs_mode(obs_mode)
+        check_render_mode(render_mode)
         self.task = make(task, num_envs, seed=seed, **options)
         self.task.keep_final_obs = True
         self.num_envs, self.obs_mode = self.task.num_envs, obs_mode
@@ -87,8 +89,9 @@ class HepiEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, task: str, obs_mode: str = "dict", seed: int = 0, nthread: int = 1, **options):
-        self._envs = HepiVectorEnv(task, 1, obs_mode, seed, nthread=nthread, **options)
+    def __init__(self, task: str, obs_mode: str = "dict", seed: int = 0, nthread: int = 1,
+                 render_mode: str | None = None, **options):
+        self._envs = HepiVectorEnv(task, 1, obs_mode, seed, render_mode, nthread=nthread, **options)
         self.task = self._envs.task
         self.observation_space = self._envs.single_observation_space
         self.action_space = self._envs.single_action_space
@@ -136,6 +139,14 @@ def batch_seed(seed: int | Sequence[int | None] | None, num_envs: int) -> int | 
     if not all(isinstance(s, int | np.integer) for s in seeds):
         raise ValueError(f"reset: a list of seeds must hold ints (or only None), got {seeds}")
     return int(np.random.SeedSequence([int(s) for s in seeds]).generate_state(1)[0])
+
+
+def check_render_mode(render_mode: str | None) -> None:
+    """A TypeError (as for an argument the env does not take), so that callers which try a render
+    mode first and retry without one on TypeError (Stable-Baselines3's make_vec_env) go on."""
+    if render_mode is not None:
+        raise TypeError(f"render_mode {render_mode!r}: hepi's Gymnasium envs do not render; "
+                         f"use `hepi render` (hepi.eval.render) for videos")
 
 
 def check_reset_options(options: dict[str, Any] | None) -> None:
