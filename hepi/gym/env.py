@@ -67,7 +67,7 @@ class HepiVectorEnv(VectorEnv):
              ) -> tuple[dict | np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """actions [num_envs, *single_action_space.shape] float32 / float64 ->
         obs, rewards [B] float32, terminations [B] bool, truncations [B] bool, infos."""
-        act = as_action(actions, self.action_space.shape, "num_envs, " + self._action_names())
+        act = as_action(actions, self.action_space.shape, "num_envs, " + action_names(self.obs_mode))
         graph, reward, terminated, truncated, info = self.task.step(act.reshape(self.num_envs,
                                                                               *self.task.action_shape))
         done = (terminated | truncated).numpy()
@@ -76,9 +76,6 @@ class HepiVectorEnv(VectorEnv):
             infos["final_obs"], infos["_final_obs"] = to_numpy(self.task.final_obs, self.obs_mode), done
             infos["final_info"], infos["_final_info"] = vector_info(info, done), done.copy()
         return to_numpy(graph, self.obs_mode), reward.numpy(), terminated.numpy(), truncated.numpy(), infos
-
-    def _action_names(self) -> str:
-        return "A * n_vec * dim" if self.obs_mode == "flat" else "A, n_vec, dim"
 
 
 class HepiEnv(gym.Env):
@@ -108,13 +105,17 @@ class HepiEnv(gym.Env):
 
     def step(self, action: np.ndarray | torch.Tensor
              ) -> tuple[dict | np.ndarray, float, bool, bool, dict[str, Any]]:
-        act = as_action(action, self.action_space.shape, self._envs._action_names())
+        act = as_action(action, self.action_space.shape, action_names(self._envs.obs_mode))
         obs, reward, terminated, truncated, info = self._envs.step(act[None])
         if terminated[0] or truncated[0]:
             self._next_obs, obs, info = obs, info["final_obs"], info["final_info"]
         info = {"success": bool(info["success"][0]), "episode_step": int(info["episode_step"][0]),
                 "reward_terms": {k: float(v[0]) for k, v in info["reward_terms"].items() if k[0] != "_"}}
         return unbatch(obs), float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+
+
+def action_names(obs_mode: str) -> str:
+    return "A * n_vec * dim" if obs_mode == "flat" else "A, n_vec, dim"
 
 
 def as_action(action: Any, shape: tuple[int, ...], names: str) -> torch.Tensor:
