@@ -26,11 +26,11 @@ from hepi.torchrl import actor, value
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--num-envs", type=int, default=32)
-    parser.add_argument("--steps-per-batch", type=int, default=50, help="env steps per collection")
+    parser.add_argument("--num-envs", type=int, default=16)
+    parser.add_argument("--steps-per-batch", type=int, default=25, help="env steps per collection")
     parser.add_argument("--iterations", type=int, default=10)
     parser.add_argument("--epochs", type=int, default=4)
-    parser.add_argument("--minibatch", type=int, default=400)
+    parser.add_argument("--minibatch", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--tiny", action="store_true", help="two small iterations: checks the plumbing only")
     args = parser.parse_args(argv)
