@@ -5,6 +5,7 @@ budget on resume, log, progress bar, Ctrl-C) and `hepi render`; the packaging of
 import random
 import shlex
 import shutil
+import subprocess
 import tomllib
 from importlib.metadata import version
 from pathlib import Path
@@ -44,9 +45,30 @@ def test_bench_lists_and_rejects(capsys):
     assert "unknown benchmark 'nope'" in capsys.readouterr().err
 
 
-def test_every_benchmark_script_exists():
-    for script, _ in bench.BENCHMARKS.values():
-        assert (bench.BENCHMARKS_DIR / script).is_file(), script
+def test_every_benchmark_script_exists_and_takes_out_where_listed():
+    for script, _, takes_out in bench.BENCHMARKS.values():
+        source = (bench.BENCHMARKS_DIR / script).read_text()
+        assert ('"--out"' in source) == takes_out, script
+
+
+def test_bench_writes_to_the_current_directory_not_the_committed_results(tmp_path, monkeypatch, capsys):
+    committed = bench.BENCHMARKS_DIR / "results" / "env_throughput.json"
+    before = committed.read_bytes()
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["bench", "env", "--tasks", "rigid-sliding", "--sizes", "2", "--repeats", "1"]) == 0
+    assert committed.read_bytes() == before
+    assert (tmp_path / "bench" / "env.json").is_file()
+    assert capsys.readouterr().out.splitlines()[-1] == "hepi bench: results in bench/env.json"
+    assert bench.script_args("env", ["--out", "mine.json"]) == (["--out", "mine.json"], None)
+
+
+def test_what_the_commands_write_by_default_is_ignored_by_git():
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    paths = ["bench/env.json", "videos/rope-closing-scripted.mp4", "runs/x/render-best.mp4",
+             "report/index.md"]
+    ignored = subprocess.run(["git", "-C", str(ROOT), "check-ignore", *paths], capture_output=True, text=True)
+    assert ignored.stdout.split() == paths
 
 
 def test_version_comes_from_the_package_metadata(capsys):
@@ -213,6 +235,28 @@ def test_render_shows_progress(tmp_path, capsys):
                         "--height", "24", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "render" in printed and "100/100" in printed and out.is_file()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--task", "rigid-slidng"], "unknown task 'rigid-slidng'; did you mean rigid-sliding"),
+    (["--task", "rigid-sliding", "--num-envs", "0"], "--num-envs must be >= 1; got 0"),
+    (["--task", "rigid-sliding", "--out", "x.avi"], "unknown video format '.avi'; use .mp4 or .gif"),
+])
+def test_render_refuses_bad_arguments_in_one_line_before_rendering(args, message, tmp_path, monkeypatch,
+                                                                   capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["render", *args]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and message in captured.err, captured.err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_render_without_out_writes_into_videos(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["render", "--task", "rigid-sliding", "--policy", "random", "--num-envs", "1",
+                     "--width", "32", "--height", "24"]) == 0
+    assert (tmp_path / "videos" / "rigid-sliding-random.mp4").is_file()
+    assert "wrote videos/rigid-sliding-random.mp4" in capsys.readouterr().out
 
 
 def test_configs_ship_with_the_package():

@@ -1,8 +1,11 @@
 """Offscreen MuJoCo rendering of task rollouts to MP4 (``hepi render``).
 
-    hepi render --task rigid-sliding --policy scripted --out sliding.mp4 [--num-envs 4]
+    hepi render --task rigid-sliding --policy scripted [--out sliding.mp4] [--num-envs 4]
                 [--seed 0] [--episodes 1] [--frames-dir DIR]
-    hepi render --run runs/<run dir> [--checkpoint best|last] --out rollout.mp4   # a trained policy
+    hepi render --run runs/<run dir> [--checkpoint best|last] [--out rollout.mp4]   # a trained policy
+
+Without ``--out`` the video goes to ``videos/<task>-<policy>.mp4`` (ignored by git), or for
+``--run`` into the run directory (``render-<checkpoint>.mp4``).
 
 The first few envs of the batch are drawn side by side (a 2 x 2 grid for four); the target
 pose is the translucent green ghost of the object. :func:`render_rollout` takes any
@@ -12,6 +15,7 @@ pose is the translucent green ghost of the object. :func:`render_rollout` takes 
 from __future__ import annotations
 
 import argparse
+import difflib
 import os
 import platform
 import sys
@@ -33,6 +37,10 @@ from hepi.rl.checkpoint import CHECKPOINTS  # noqa: E402
 # (distance m, elevation deg, azimuth deg, lookat)
 CAMERAS = {2: (2.8, -75.0, 90.0, (0.0, 0.0, 0.0)), 3: (3.0, -30.0, 135.0, (0.0, 0.0, 0.3))}
 POLICIES = ("random", "scripted")
+FORMATS = (".mp4", ".gif")  # what --out can be
+VIDEOS = Path("videos")  # --task's default folder (the repository's .gitignore lists /videos/)
+TIMING = ("rendering costs about 0.15 s per env step and env drawn on a 2-core CPU (rope-closing, "
+          "200 steps, 4 envs: about 2 min; --num-envs 1: about 30 s); a bar shows the steps left")
 
 
 def _use_egl() -> None:
@@ -133,30 +141,70 @@ def make_policy(task, name: str, seed: int = 0) -> Callable[[object], torch.Tens
     raise ValueError(f"unknown policy {name!r}; choose from {list(POLICIES)}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``hepi render``: roll out a scripted, random or trained policy and write the video; exit code."""
-    parser = argparse.ArgumentParser(prog="hepi render", description="render task rollouts to MP4")
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hepi render", description="render task rollouts to MP4",
+                                     epilog=TIMING)
     parser.add_argument("--task", help=f"one of {', '.join(hepi.list_tasks())} (not with --run)")
     parser.add_argument("--policy", default="scripted", choices=POLICIES)
     parser.add_argument("--run", type=Path, default=None, help="render this training run's policy")
     parser.add_argument("--checkpoint", default="best", choices=CHECKPOINTS,
                         help="best falls back to last when the run has no best.pt")
-    parser.add_argument("--out", type=Path, required=True, help="output .mp4 (or .gif)")
-    parser.add_argument("--num-envs", type=int, default=4)
+    parser.add_argument("--out", type=Path, default=None,
+                        help=f"output .mp4 or .gif (default: {VIDEOS}/<task>-<policy>.mp4, or "
+                             "<run>/render-<checkpoint>.mp4 with --run)")
+    parser.add_argument("--num-envs", type=int, default=4,
+                        help="envs drawn side by side (the time grows with it)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--width", type=int, default=320)
     parser.add_argument("--height", type=int, default=240)
     parser.add_argument("--frames-dir", type=Path, default=None, help="also write every 10th frame as PNG")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def _bad_args(args: argparse.Namespace) -> str | None:
+    """One line saying what is wrong with the arguments (checked before anything is rendered)."""
+    for key in ("num_envs", "episodes", "width", "height"):
+        if getattr(args, key) < 1:
+            return f"--{key.replace('_', '-')} must be >= 1; got {getattr(args, key)}"
+    if args.out is not None and args.out.suffix.lower() not in FORMATS:
+        suffix = args.out.suffix or "(none)"
+        return f"--out {args.out}: unknown video format {suffix!r}; use {' or '.join(FORMATS)}"
+    if args.run is None and args.task is not None and args.task not in hepi.list_tasks():
+        close = difflib.get_close_matches(args.task, hepi.list_tasks(), n=3)
+        hint = f"did you mean {' or '.join(close)}? " if close else ""
+        return f"unknown task {args.task!r}; {hint}tasks: {', '.join(hepi.list_tasks())}"
+    return None
+
+
+def _write_video(path: Path, frames: list[np.ndarray], dt: float) -> int:
+    """Write ``frames`` (one per ``dt`` s) as MP4 or GIF; the frame rate."""
     import imageio.v2 as imageio
 
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fps = round(1.0 / dt)
+    if path.suffix.lower() == ".gif":
+        imageio.mimsave(path, frames, duration=1000 * dt, loop=0)
+    else:
+        imageio.mimsave(path, frames, fps=fps, macro_block_size=8)
+    return fps
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``hepi render``: roll out a scripted, random or trained policy and write the video; exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    error = _bad_args(args)
+    if error:
+        print(f"hepi render: {error}", file=sys.stderr)
+        return 2
     if args.run is not None:
         run = open_run("hepi render", args.run, args.checkpoint)
         if run is None:
             return 2
         task = hepi.make(run.task_id, num_envs=args.num_envs, seed=args.seed, **run.task_options)
         policy = run.act
+        out = args.out or args.run / f"render-{args.checkpoint}.mp4"
     elif args.task is None:
         parser.error("give --task (with --policy random|scripted) or --run <run dir>")
     else:
@@ -166,17 +214,15 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as err:
             print(f"hepi render: {err}", file=sys.stderr)
             return 2
+        out = args.out or VIDEOS / f"{args.task}-{args.policy}.mp4"
     frames = render_rollout(task, policy, args.episodes, args.num_envs, args.width, args.height,
                             progress=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fps = round(1.0 / task.dt)
-    if args.out.suffix == ".gif":
-        imageio.mimsave(args.out, frames, duration=1000 * task.dt, loop=0)
-    else:
-        imageio.mimsave(args.out, frames, fps=fps, macro_block_size=8)
+    fps = _write_video(out, frames, task.dt)
     if args.frames_dir is not None:
+        import imageio.v2 as imageio
+
         args.frames_dir.mkdir(parents=True, exist_ok=True)
         for k in range(0, len(frames), 10):
             imageio.imwrite(args.frames_dir / f"frame_{k:04d}.png", frames[k])
-    print(f"wrote {args.out} ({len(frames)} frames, {fps} fps)")
+    print(f"wrote {out} ({len(frames)} frames, {fps} fps)")
     return 0
