@@ -106,6 +106,36 @@ def test_config_error_leaves_no_run_dir(flags, bad, tmp_path, capsys):
     assert len(lines) == 1 + len(flags) and all(ln.startswith("hepi train: ") for ln in lines)
 
 
+@pytest.mark.parametrize("bad, message", [
+    (["num_env=16"], "unknown key 'num_env'; did you mean num_envs or eval.num_envs? (every key: hepi train"),
+    (["eval.num_env=3"], "unknown key 'eval.num_env'; did you mean eval.num_envs"),
+    (["task=rigid-slidng"], "unknown task 'rigid-slidng'; did you mean rigid-sliding"),
+    (["model=hepii"], "unknown model 'hepii'; did you mean hepi? choose one of: empn, "),
+    (["-m", "model=hepi,empnn"], "unknown model 'empnn'; did you mean empn?"),
+    (["model.options.hiden=3"], "not set by this config; did you mean model.options.hidden"),
+    (["model.options.hiden=3"], "(a new option: +model.options.hiden=3; the options: hepi train --cfg job)"),
+])
+def test_a_misspelt_key_or_choice_is_one_line_with_the_closest_names(bad, message, tmp_path, capsys):
+    assert train_cli.main([*TINY, *bad, f"runs_root={tmp_path}"]) == 2
+    assert list(tmp_path.iterdir()) == []
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1, captured.err
+    assert captured.err.startswith("hepi train: ") and message in captured.err, captured.err
+    assert "+num_env" not in captured.err
+
+
+@pytest.mark.parametrize("sweep, job", [
+    (["seed=0,1"], "seed=0"),
+    (["experiment=main", "scale=smoke"], "experiment=main scale=smoke task=rigid-sliding model=hepi seed=0"),
+])
+def test_cfg_job_of_a_sweep_prints_its_first_jobs_config(sweep, job, tmp_path, capsys):
+    assert train_cli.main(["-m", "preset=cpu", f"runs_root={tmp_path}", *sweep, "--cfg", "job"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == f"# the first job of the sweep: hepi train preset=cpu runs_root={tmp_path} {job}"
+    assert "seed: 0" in lines and "  id: rigid-sliding" in lines
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_resume_of_a_missing_run_creates_nothing(tmp_path, capsys):
     assert train_cli.main([f"resume={tmp_path / 'nope'}"]) == 2
     assert not (tmp_path / "nope").exists()

@@ -37,6 +37,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from hepi.rl import config
+from hepi.rl.overrides import bad_override, first_job
 
 if TYPE_CHECKING:
     from hepi.rl.trainer import Trainer
@@ -381,6 +382,19 @@ def _sweep_codes() -> list[int]:
         return [json.loads(line)["exit_code"] for line in f if line.strip()]
 
 
+def _is_multirun(argv: list[str]) -> bool:
+    return "-m" in argv or "--multirun" in argv
+
+
+def _first_job_argv(argv: list[str], overrides: list[str]) -> list[str]:
+    """``-m <sweep> --cfg job`` as ``--cfg job`` of the sweep's first job (Hydra takes no --cfg
+    with -m), with a YAML comment naming the job."""
+    first = first_job(CONFIG_DIR, overrides)
+    print(f"# the first job of the sweep: hepi train {' '.join(shlex.quote(o) for o in first)}", flush=True)
+    flags = [a for a in argv if a not in overrides and a not in ("-m", "--multirun")]
+    return [*flags, *first]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hepi train``; argv are Hydra arguments (overrides, -m, --help, ...)."""
     import hydra
@@ -389,10 +403,14 @@ def main(argv: list[str] | None = None) -> int:
     from hydra.types import RunMode
 
     argv = list(sys.argv[1:] if argv is None else argv)
+    overrides = [a for a in argv if "=" in a and not a.startswith("-")]
     error = _missing_resume(argv) or _bad_sweep(argv)
-    if error:
-        print(error, file=sys.stderr)
+    bad = None if error else bad_override(CONFIG_DIR, overrides)
+    if error or bad:
+        print(error or f"hepi train: {bad}", file=sys.stderr)
         return 2
+    if _is_multirun(argv) and ({"--cfg", "-c"} & set(argv)):
+        argv = _first_job_argv(argv, overrides)
     store = ConfigStore.instance()
     store.store(group="hydra/help", name="hepi", node={"app_name": "hepi train", "header": "", "footer": "",
                                                        "template": _help_template()})
