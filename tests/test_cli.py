@@ -154,7 +154,32 @@ def trained(tmp_path_factory) -> Path:
 def test_train_log_records_config_run_dir_and_result(trained):
     log = (trained / "train_cli.log").read_text()
     assert "task=rigid-sliding model=gnn algo=trpl seed=0" in log
-    assert f"run directory: {trained}" in log and "done: " in log and "eval/success_rate=" in log
+    assert f"run directory: {trained}" in log
+    assert "done: total_frames=200 reached (iteration 1, " in log and "best evaluation: success " in log
+    assert f"checkpoints: {trained / 'best.pt'} (the best evaluation's), {trained / 'last.pt'}" in log
+    assert f"next: hepi train resume={trained} total_frames=400 " in log
+
+
+def test_the_end_of_a_run_says_what_stopped_it_and_what_to_run_next(trained, tmp_path, monkeypatch):
+    run_dir = shutil.copytree(trained, tmp_path / "run")
+    config = run_dir / "config.yaml"
+    config.write_text(config.read_text().replace("total_frames: 200", "total_frames: 2000000"))
+    monkeypatch.chdir(tmp_path)
+    budget, best, saved, *commands = train_cli.run_summary(run_dir)
+    assert budget.startswith("stopped by the budget max_minutes=0.001 at 200 of 2.00M frames (iteration 1, ")
+    assert best.startswith("best evaluation: success 0%, return ") and best.endswith(
+        " at 200 frames (iteration 1); 2 scenes")
+    assert saved == "checkpoints: run/best.pt (the best evaluation's), run/last.pt (to resume from)"
+    assert [c.split("#")[0].strip() for c in commands] == [
+        "next: hepi train resume=run", "hepi eval run", "hepi render --run run"]
+    assert train_cli.run_summary(run_dir, "interrupted")[0].startswith("interrupted at 200 of 2.00M frames")
+
+
+def test_eval_prints_the_file_it_wrote(trained, tmp_path, capsys):
+    run_dir = shutil.copytree(trained, tmp_path / "run")
+    assert cli.main(["eval", str(run_dir)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == f"wrote {run_dir / 'eval.json'}"
+    assert (run_dir / "eval.json").is_file()
 
 
 def test_resume_gets_a_fresh_budget_of_max_minutes(trained, tmp_path, capsys):

@@ -76,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or args.run_dir / result["name"]
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
+    print(f"wrote {out}")
     return 0
 
 

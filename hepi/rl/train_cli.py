@@ -280,7 +280,7 @@ def _train(trainer) -> int:
         return 0
     _say(f"run directory: {trainer.run_dir}")
     try:
-        scalars = trainer.train()
+        trainer.train()
     except (ValueError, FileNotFoundError) as exc:
         _say(f"hepi train: {exc}", error=True)
         return 2
@@ -290,10 +290,87 @@ def _train(trainer) -> int:
     except KeyboardInterrupt as stop:
         how, code = how_stopped(stop)
         _log.info("%s; continue with: hepi train resume=%s", how, shlex.quote(str(trainer.run_dir)))
+        _say("\n".join(run_summary(trainer.run_dir, how)))
         return code
-    summary = {k: v for k, v in scalars.items() if k.startswith("eval/") or k == "train/return_mean"}
-    _say("done: " + ", ".join(f"{k}={v:.4g}" for k, v in summary.items()))
+    _say("\n".join(run_summary(trainer.run_dir)))
     return 0
+
+
+def _best_evaluation(log: list[dict]) -> dict | None:
+    """The log record of the best evaluation (success rate, then return), None without one."""
+    evals = [r for r in log if r.get("eval/success_rate") is not None]
+
+    def score(r: dict) -> tuple[float, float]:
+        ret = r.get("eval/return_mean")
+        return r["eval/success_rate"], float("-inf") if ret is None else ret
+
+    return max(evals, key=score, default=None)
+
+
+def _evaluation_text(r: dict) -> str:
+    from hepi.rl.trainer import _count
+
+    ret = r.get("eval/return_mean")
+    return (f"success {r['eval/success_rate']:.0%}, return {'nan' if ret is None else f'{ret:.4g}'} at "
+            f"{_count(r['frames'])} frames (iteration {int(r['iteration'])})")
+
+
+def _as_typed(path: Path) -> str:
+    """``path`` as a user types it: relative to the current directory when under it, shell-quoted."""
+    path = path.resolve()
+    return shlex.quote(str(path.relative_to(Path.cwd()) if path.is_relative_to(Path.cwd()) else path))
+
+
+def _why_stopped(cfg: DictConfig, last: dict, stopped: str | None) -> str:
+    """What ended a run whose last log record is ``last`` (``stopped``: an interruption's words)."""
+    from hepi.rl.trainer import _count
+
+    at = f"at {_count(last['frames'])} of {_count(cfg.total_frames)} frames"
+    if stopped:
+        why = f"{stopped} {at}"
+    elif last["frames"] >= cfg.total_frames:
+        why = f"done: total_frames={_count(cfg.total_frames)} reached"
+    else:
+        why = f"stopped by the budget max_minutes={cfg.max_minutes:g} {at}"
+    minutes = (last.get("time/wall_s") or 0) / 60
+    return f"{why} (iteration {int(last['iteration'])}, {minutes:.1f} min in all)"
+
+
+def _next_commands(run: str, cfg: DictConfig, finished: bool) -> list[str]:
+    """The commands to run after a run: resume (with more frames if it ``finished``), eval, render."""
+    more = f" total_frames={2 * cfg.total_frames}" if finished else ""
+    commands = {f"hepi train resume={run}{more}": "continue (a fresh max_minutes)",
+                f"hepi eval {run}": f"best.pt on {cfg.eval.num_envs} fixed scenes -> eval.json in the run",
+                f"hepi render --run {run}": "a video -> render-best.mp4 in the run"}
+    pad = max(map(len, commands))
+    return [f"{'' if i else 'next:':<6}{command:<{pad}}  # {what}"
+            for i, (command, what) in enumerate(commands.items())]
+
+
+def run_summary(run_dir: str | Path, stopped: str | None = None) -> list[str]:
+    """The end of a run in a few lines, read from its directory (config.yaml, log.jsonl, checkpoints):
+    what stopped it (``stopped``: an interruption's words; else total_frames or max_minutes), its best
+    and final evaluations, where best.pt and last.pt are, and the commands to run next."""
+    from hepi.rl.logger import read_log
+
+    run_dir = Path(run_dir)
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    log = read_log(run_dir)
+    last = log[-1] if log else {"frames": 0, "iteration": 0}
+    lines = [_why_stopped(cfg, last, stopped)]
+    best = _best_evaluation(log)
+    if best is not None:
+        lines.append(f"best evaluation: {_evaluation_text(best)}; {cfg.eval.num_envs} scenes")
+        if last.get("eval/success_rate") is not None and last is not best:
+            lines.append(f"final evaluation: {_evaluation_text(last)}")
+    selected = (run_dir / "selection.json").is_file()
+    kept = {"best.pt": "the final selection's pick" if selected else "the best evaluation's",
+            "last.pt": "to resume from"}
+    saved = [f"{_as_typed(run_dir / name)} ({what})" for name, what in kept.items()
+             if (run_dir / name).is_file()]
+    lines.append(f"checkpoints: {', '.join(saved) or 'none'}")
+    finished = not stopped and last["frames"] >= cfg.total_frames
+    return lines + _next_commands(_as_typed(run_dir), cfg, finished)
 
 
 def _missing_resume(argv: list[str]) -> str | None:
