@@ -5,6 +5,7 @@ from; refusals of empty and mixed inputs; the IQM and CI code against rliable an
 import contextlib
 import io
 import json
+import os
 
 import numpy as np
 import pytest
@@ -133,12 +134,26 @@ def test_report_refuses_a_cell_of_different_final_evaluations(tmp_path, capsys):
     assert "mixes final evaluations: eval.json" in err and err.count("\n") == 1
 
 
-def test_report_refuses_a_seed_twice_in_a_cell(tmp_path, capsys):
-    for _ in range(2):
-        _fake_run(tmp_path, "rigid-sliding", "hepi", 0, [(-1.0, 0.0)])
+def test_report_counts_a_seed_run_twice_once_by_its_latest_run(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    old, new = (_fake_run(runs, "rigid-sliding", "hepi", 0, [(ret, 0.0)]) for ret in (-5.0, -1.0))
+    os.utime(old / "log.jsonl", (1e9, 1e9))  # the first run's log is the older one, whatever the names
+    _fake_run(runs, "rigid-sliding", "hepi", 1, [(-3.0, 0.0)])
+    assert report.main([str(runs), "--out", str(tmp_path / "r")]) == 0
+    note = (f"rigid-sliding / hepi + trpl: seed 0 was run 2 times; kept the latest, {new}; left out {old}")
+    assert f"hepi report: {note}" in capsys.readouterr().out.splitlines()
+    assert f"- {note}" in (tmp_path / "r" / "index.md").read_text()
+    (cell,) = json.loads((tmp_path / "r" / "summary.json").read_text())["cells"]
+    assert cell["seeds"] == 2 and cell["return"][0] == pytest.approx(-2.0)  # IQM of -1 and -3
+
+
+def test_report_refuses_a_seed_run_twice_with_other_settings(tmp_path, capsys):
+    _fake_run(tmp_path, "rigid-sliding", "hepi", 0, [(-1.0, 0.0)])
+    _fake_run(tmp_path, "rigid-sliding", "hepi", 0, [(-1.0, 0.0)], options={"features": "assisted"})
     assert report.main([str(tmp_path), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
-    assert "has two runs of seed 0" in err and err.count("\n") == 1
+    assert "mixes runs of different task options: features=" in err and err.count("\n") == 1
 
 
 def test_generalization_table_and_robustness_heat_map(tmp_path):

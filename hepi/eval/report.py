@@ -6,8 +6,9 @@ A run directory holds config.yaml and log.jsonl (written by ``hepi train``) and 
 algorithm and the experiment's own cell keys (``experiment.cell``: the training shapes, an
 ablated option, a PPO arm); seeds are the samples. A cell whose runs differ in anything else of
 their task (shapes, features, ...), model or algorithm is refused, and so is one whose final
-scores come from different evaluations (each number says which evaluation it comes from) or that
-holds a seed twice.
+scores come from different evaluations (each number says which evaluation it comes from). A seed
+run twice in a cell (alike) counts once: the run whose log.jsonl was written last, with a note
+naming the runs left out.
 
 Writes into ``--out``: final.{md,csv} (IQM and 95% stratified-bootstrap CIs per cell, the runs'
 median frames and how many have not finished training),
@@ -102,7 +103,8 @@ def load_run(run_dir: Path, final: str = "eval.json") -> dict | None:
     variant = tuple((_short(k), _text(_plain(OmegaConf.select(cfg, k, default=None)))) for k in cell_keys)
     model_options = _plain(cfg.model.get("options")) or {}
     return {"task": cfg.task.id, "model": cfg.model.name, "algo": cfg.algo.name, "seed": int(cfg.seed),
-            "dir": str(run_dir), "variant": variant, "options": options, "model_options": model_options,
+            "dir": str(run_dir), "written": (run_dir / "log.jsonl").stat().st_mtime, "variant": variant,
+            "options": options, "model_options": model_options,
             "algo_cfg": _plain(cfg.algo),
             "experiment": OmegaConf.select(cfg, "experiment.name", default=None),
             "curve": curve, "minutes": np.array([r.get("time/wall_s", np.nan) / 60 for r in records]),
@@ -130,18 +132,13 @@ def label(run_or_cell: dict) -> str:
 
 def cells_of(runs: list[dict]) -> dict[tuple, list[dict]]:
     """Runs grouped by (task, model, algo, variant); ReportError if a cell mixes runs of different
-    task options (shapes, features, ...), model options, algorithm settings or final evaluations,
-    or holds a seed twice (the same run in two sweeps)."""
+    task options (shapes, features, ...), model options, algorithm settings or final evaluations.
+    A cell may hold a seed more than once (:func:`latest_of_each_seed` picks one)."""
     cells: dict[tuple, list[dict]] = defaultdict(list)
     for r in runs:
         cells[(r["task"], r["model"], r["algo"], r["variant"])].append(r)
     for key, rs in cells.items():
-        first, seeds = rs[0], {}
-        for r in rs:
-            if r["seed"] in seeds:
-                raise ReportError(f"cell {key[0]} / {label(first)} has two runs of seed {r['seed']}: "
-                                  f"{seeds[r['seed']]} and {r['dir']}; report them apart")
-            seeds[r["seed"]] = r["dir"]
+        first = rs[0]
         for r in rs[1:]:
             for field, what in (("options", "task option"), ("model_options", "model option"),
                                 ("algo_cfg", "algorithm setting")):
@@ -159,6 +156,24 @@ def cells_of(runs: list[dict]) -> dict[tuple, list[dict]]:
                     f"{first['dir']}, {r['source']} in {r['dir']}; evaluate every run alike (hepi eval), "
                     f"report them apart, or pass --final log (every run's last training evaluation)")
     return dict(sorted(cells.items()))
+
+
+def latest_of_each_seed(cells: dict[tuple, list[dict]]) -> tuple[dict[tuple, list[dict]], list[str]]:
+    """Each cell with one run per seed, the latest (log.jsonl written last; then the directory name),
+    and a note per seed run more than once, naming the run kept and the runs left out."""
+    kept, notes = {}, []
+    for key, rs in cells.items():
+        by_seed: dict[int, list[dict]] = defaultdict(list)
+        for r in rs:
+            by_seed[r["seed"]].append(r)
+        kept[key] = []
+        for seed, runs in sorted(by_seed.items()):
+            *older, latest = sorted(runs, key=lambda r: (r["written"], r["dir"]))
+            kept[key].append(latest)
+            if older:
+                notes.append(f"{key[0]} / {label(latest)}: seed {seed} was run {len(runs)} times; kept the "
+                             f"latest, {latest['dir']}; left out {', '.join(r['dir'] for r in older)}")
+    return kept, notes
 
 
 def _ci(values: list[float], reps: int) -> list[float]:
@@ -440,7 +455,7 @@ def _sources(paths: list[Path]) -> str:
 
 
 def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: list[Path],
-           summary: dict) -> Path:
+           summary: dict, repeated: list[str]) -> Path:
     sources = sorted({c["source"].split(" (")[0] for c in summary["cells"]})
     experiments = sorted({r["experiment"] for r in runs if r["experiment"]})
     lines = ["# Report", "", f"{len(runs)} runs from {_sources(paths)}"
@@ -448,6 +463,9 @@ def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: 
              + (f"; {skipped} runs without any evaluation left out" if skipped else "") + ".",
              "IQM over seeds with 95% stratified-bootstrap confidence intervals. Final scores from: "
              + "; ".join(sources) + " (per cell: final.md, column `from`; `frames`: the median run's).", ""]
+    if repeated:
+        lines += ["Seeds run more than once count once, by their latest run:", ""]
+        lines += [f"- {note}" for note in repeated] + [""]
     unfinished = [r for r in runs if r["unfinished"]]
     if unfinished:
         n = len(unfinished)
@@ -488,13 +506,16 @@ def main(argv: list[str] | None = None) -> int:
               f"{', '.join(map(str, args.paths))}", file=sys.stderr)
         return 2
     loaded = [load_run(d, args.final) for d in dirs]
-    runs = [r for r in loaded if r is not None]
+    runs = loaded_runs = [r for r in loaded if r is not None]
     if not runs:
         print(f"hepi report: no run with an evaluation among the {len(dirs)} run directories",
               file=sys.stderr)
         return 2
     try:
-        cells = cells_of(runs)
+        cells, repeated = latest_of_each_seed(cells_of(runs))
+        runs = [r for rs in cells.values() for r in rs]
+        for note in repeated:
+            print(f"hepi report: {note}")
         args.out.mkdir(parents=True, exist_ok=True)
         summary = summarize(cells, reps=args.reps)
         files = write_table(args.out, "final", ["task", "method", "seeds", "unfinished", "frames", "return",
@@ -512,7 +533,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hepi report: {exc}", file=sys.stderr)
         return 2
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    index = _index(args.out, args.paths, runs, len(dirs) - len(runs), files, summary)
+    index = _index(args.out, args.paths, runs, len(dirs) - len(loaded_runs), files, summary, repeated)
     print((args.out / "final.md").read_text())
     print(f"wrote {index} and {len(files)} tables and figures")
     return 0
