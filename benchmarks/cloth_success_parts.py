@@ -58,7 +58,8 @@ def main() -> None:
     task.success = success
     episodes = run_episodes(task, run.policy, run.normalizer)
     near, aligned = last["distance"] < SUCCESS_DIST, last["alignment"] > SUCCESS_ALIGN
-    result = {"run": str(args.run), "checkpoint": str(run.path), "options": args.option,
+    name = args.run.resolve().name  # the run's name, not this machine's path
+    result = {"run": name, "checkpoint": f"{name}/{run.path.name}", "options": args.option,
               "num_episodes": args.num_envs, "success_rate": episodes["success_rate"],
               "success_dist": SUCCESS_DIST, "success_align": SUCCESS_ALIGN,
               "near": float(near.mean()), "aligned": float(aligned.mean()),

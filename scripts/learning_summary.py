@@ -79,6 +79,8 @@ def summarize(run_dir: Path, eval_name: str, target: float) -> dict:
         e = json.loads(final.read_text())
         keys = ("success_rate", "return_mean", "return_std", "num_episodes", "frames", "checkpoint")
         out["final_eval"] = {k: e[k] for k in keys}
+        checkpoint = Path(e["checkpoint"]).name  # by the run's name, not the machine's path
+        out["final_eval"]["checkpoint"] = f"{run_dir.resolve().name}/{checkpoint}"
         out["final_eval"]["options"] = e.get("task_options")
     return out
 

@@ -37,7 +37,7 @@ def _run(root: Path) -> Path:
                                  "time/train_s": 50.0 * (i + 1)})
     log.close()
     final = {"success_rate": 0.95, "return_mean": -0.7, "return_std": 0.1, "num_episodes": 200,
-             "frames": 3000, "checkpoint": "best.pt"}
+             "frames": 3000, "checkpoint": str(run / "best.pt")}  # hepi eval's: the path given
     (run / "eval-200.json").write_text(json.dumps(final))
     return run
 
@@ -50,6 +50,7 @@ def test_a_run_is_summarized_with_its_command_and_the_table_prints_every_row(tmp
     assert row["first_at_target"] == {"frames": 3000, "minutes": 3.0}
     assert (row["eval_best_success"], row["eval_last_success"], row["fps"]) == (0.9, 0.7, 4000 / 200)
     assert row["final_eval"]["success_rate"] == 0.95
+    assert row["final_eval"]["checkpoint"] == "rigid-sliding-hepi-trpl-0-20261218-100000/best.pt"
     out = tmp_path / "learning.json"
     out.write_text(json.dumps([row]))
     monkeypatch.setattr(sys, "argv", ["learning_summary.py", "--table", "--out", str(out)])

@@ -87,7 +87,8 @@ def test_a_run_still_training_is_counted_and_named(tmp_path):
     assert "**1 run has not finished training**" in index and ": 2000 of 8000 frames" in index
     runs = sorted(p for p in tmp_path.iterdir() if p.name.startswith("rigid"))
     assert report.main([*map(str, runs), str(runs[0]), "--out", str(out), "--reps", "100"]) == 0
-    assert f"3 runs from 4 paths under {tmp_path.resolve()}" in (out / "index.md").read_text()
+    index = (out / "index.md").read_text()
+    assert f"3 runs from 4 paths under {tmp_path.resolve().name}." in index and str(tmp_path) not in index
 
 
 @pytest.mark.parametrize("task", ["rigid-sliding", "rope-closing"])  # with and without `resolution`
@@ -141,7 +142,8 @@ def test_report_counts_a_seed_run_twice_once_by_its_latest_run(tmp_path, capsys)
     os.utime(old / "log.jsonl", (1e9, 1e9))  # the first run's log is the older one, whatever the names
     _fake_run(runs, "rigid-sliding", "hepi", 1, [(-3.0, 0.0)])
     assert report.main([str(runs), "--out", str(tmp_path / "r")]) == 0
-    note = (f"rigid-sliding / hepi + trpl: seed 0 was run 2 times; kept the latest, {new}; left out {old}")
+    note = (f"rigid-sliding / hepi + trpl: seed 0 was run 2 times; kept the latest, {new.name}; "
+            f"left out {old.name}")
     assert f"hepi report: {note}" in capsys.readouterr().out.splitlines()
     assert f"- {note}" in (tmp_path / "r" / "index.md").read_text()
     (cell,) = json.loads((tmp_path / "r" / "summary.json").read_text())["cells"]

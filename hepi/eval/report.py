@@ -158,6 +158,11 @@ def cells_of(runs: list[dict]) -> dict[tuple, list[dict]]:
     return dict(sorted(cells.items()))
 
 
+def _name(run: dict) -> str:
+    """A run by its directory's name (what the report's files hold, not the machine's path)."""
+    return Path(run["dir"]).resolve().name
+
+
 def latest_of_each_seed(cells: dict[tuple, list[dict]]) -> tuple[dict[tuple, list[dict]], list[str]]:
     """Each cell with one run per seed, the latest (log.jsonl written last; then the directory name),
     and a note per seed run more than once, naming the run kept and the runs left out."""
@@ -172,7 +177,7 @@ def latest_of_each_seed(cells: dict[tuple, list[dict]]) -> tuple[dict[tuple, lis
             kept[key].append(latest)
             if older:
                 notes.append(f"{key[0]} / {label(latest)}: seed {seed} was run {len(runs)} times; kept the "
-                             f"latest, {latest['dir']}; left out {', '.join(r['dir'] for r in older)}")
+                             f"latest, {_name(latest)}; left out {', '.join(map(_name, older))}")
     return kept, notes
 
 
@@ -448,10 +453,11 @@ def robustness(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Pat
 
 
 def _sources(paths: list[Path]) -> str:
-    """The report's inputs in a line: up to three paths, else their common folder and a count."""
+    """The report's inputs in a line by name (no machine's path): up to three, else their common
+    folder's and a count."""
     if len(paths) <= 3:
-        return ", ".join(map(str, paths))
-    return f"{len(paths)} paths under {os.path.commonpath([p.resolve() for p in paths])}"
+        return ", ".join(p.resolve().name for p in paths)
+    return f"{len(paths)} paths under {Path(os.path.commonpath([p.resolve() for p in paths])).name}"
 
 
 def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: list[Path],
@@ -471,7 +477,7 @@ def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: 
         n = len(unfinished)
         lines += [f"**{n} run{' has' if n == 1 else 's have'} not finished training** (scores not final; "
                   "final.md, column `unfinished`):", ""]
-        lines += [f"- {r['dir']}: {r['frames']} of {r['total_frames']} frames" for r in unfinished] + [""]
+        lines += [f"- {_name(r)}: {r['frames']} of {r['total_frames']} frames" for r in unfinished] + [""]
     for o in summary["overall"]:
         if o["left_out"]:
             extra = ", ".join(f"{t} {k}" for t, k in o["left_out"].items())
