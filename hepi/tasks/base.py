@@ -35,7 +35,8 @@ order). reward = dt * sum_k w_k term_k with dt = env_dt() = DECIMATION * PHYSICS
 warm-up), so the returned obs is the first obs of the new episodes. ``reset()``
 re-seeds the RNG, so it gives the same scenes every time. An env whose physics blows up
 (MuJoCo warning, non-finite or huge qpos/qvel) is reset to a new scene in place, keeps the
-shared clock, and is counted in ``info["instabilities"]`` and ``self.total_instabilities``.
+shared clock, has ``truncated`` True at that step, and is counted in ``info["instabilities"]`` and
+``self.total_instabilities``.
 
 Scenes: ``get_state()`` returns every env's physics state (MuJoCo's mjSTATE_INTEGRATION row, solver
 warm start included), the scene arrays, the episode clock, the previous action and the RNG state;
