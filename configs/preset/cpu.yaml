@@ -4,4 +4,3 @@
 threads: 1              # torch threads; 1 is fastest when the 2 cores are shared
 eval:
   every: 5
-  num_envs: 100

@@ -1,2 +1,1 @@
 id: cloth-hanging
-options: {}

@@ -1,2 +1,1 @@
 id: rigid-insertion-two-agents
-options: {}

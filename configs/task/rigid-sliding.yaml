@@ -1,2 +1,1 @@
 id: rigid-sliding
-options: {}

@@ -1,2 +1,1 @@
 id: rope-shaping
-options: {}

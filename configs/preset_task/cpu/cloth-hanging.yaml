@@ -4,15 +4,10 @@
 # frames/s, where one process gives 71) and learning rates that decay to 0 over the 720k frames
 # that fit the 120-minute budget (lr_anneal); a second run beside this one halves its frames.
 num_envs: 32
-rollout_steps: 100
 total_frames: 720000
 max_minutes: 120
 minibatch_size: 800
-epochs: 5
 processes: 2
 lr_anneal: true
 eval:
   num_envs: 16
-trust_region:
-  coef: 4.0
-  cov_bound: 0.001

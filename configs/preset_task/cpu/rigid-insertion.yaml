@@ -2,7 +2,6 @@
 # per iteration (4x sliding's: with 32 envs the translation's effect on the advantages drowns in the
 # rotation term's noise; docs/RESULTS.md, Learning), minibatch 512 (sliding's 25 steps per epoch).
 num_envs: 128
-rollout_steps: 100
 total_frames: 4000000
 max_minutes: 90
 minibatch_size: 512
@@ -11,7 +10,6 @@ lr_actor: 1.0e-3
 lr_critic: 1.0e-3
 value_clip: null
 eval:
-  every: 5
   num_envs: 50
 trust_region:
   cov_bound: 0.005

@@ -2,7 +2,6 @@
 # (as insertion: with 32 envs the rod did not learn to approach in 259k frames; docs/RESULTS.md,
 # Learning), minibatch 512 (sliding's 25 steps per epoch); training noise 0.01 (ref).
 num_envs: 128
-rollout_steps: 100
 total_frames: 4000000
 max_minutes: 90
 minibatch_size: 512
@@ -13,7 +12,6 @@ value_clip: null
 normalizer:
   noise_std: 0.01
 eval:
-  every: 5
   num_envs: 50
 trust_region:
   cov_bound: 0.005

@@ -1,7 +1,6 @@
 # Rigid-Sliding on a 2-core CPU: all ten shapes, 32 envs x 100 steps = 3200 frames per batch,
 # many small minibatch steps (the paper does 500 per batch), a 60-minute wall-clock budget.
 num_envs: 32
-rollout_steps: 100
 total_frames: 2000000
 max_minutes: 60
 minibatch_size: 128
@@ -10,7 +9,6 @@ lr_actor: 1.0e-3
 lr_critic: 1.0e-3
 value_clip: null
 eval:
-  every: 5
   num_envs: 50
 trust_region:
   cov_bound: 0.005

@@ -4,10 +4,6 @@ rollout_steps: 200
 total_frames: 400000
 max_minutes: 90
 minibatch_size: 200
-epochs: 5
 max_grad_norm: 1.0
 eval:
   num_envs: 16
-trust_region:
-  coef: 4.0
-  cov_bound: 0.001

@@ -1,9 +1,5 @@
 # Rigid-Pushing, paper appendix table: 1000 envs x 100 steps, 30M frames, training noise 0.01 (ref).
-num_envs: 1000
-rollout_steps: 100
 total_frames: 30000000
-minibatch_size: 1000
-epochs: 5
 normalizer:
   noise_std: 0.01
 trust_region:

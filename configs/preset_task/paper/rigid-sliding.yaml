@@ -1,9 +1,2 @@
 # Rigid-Sliding, paper appendix table: 1000 envs x 100 steps = 100k frames per batch, 20M frames.
-num_envs: 1000
-rollout_steps: 100
-total_frames: 20000000
-minibatch_size: 1000
-epochs: 5
-trust_region:
-  coef: 4.0
-  cov_bound: 0.001
+# every value of this table is the schema's default (hepi/rl/config.py, TrainConfig)

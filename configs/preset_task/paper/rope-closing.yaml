@@ -4,8 +4,4 @@ num_envs: 200
 rollout_steps: 200
 total_frames: 4000000
 minibatch_size: 200
-epochs: 5
 max_grad_norm: 1.0
-trust_region:
-  coef: 4.0
-  cov_bound: 0.001

@@ -3,7 +3,6 @@ num_envs: 200
 rollout_steps: 200
 total_frames: 10000000
 minibatch_size: 200
-epochs: 5
 max_grad_norm: 1.0
 trust_region:
   coef: 1.0
