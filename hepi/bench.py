@@ -83,6 +83,7 @@ def main(argv: list[str]) -> int:
         code = 0
     finally:
         sys.argv = saved
-    if out is not None and code == 0:
-        print(f"hepi bench: results in {', '.join(map(str, _written(out.parent, start))) or out}")
+    written = _written(out.parent, start) if out is not None and code == 0 else []
+    if written:  # (none for a script's --table, which only reads)
+        print(f"hepi bench: results in {', '.join(map(str, written))}")
     return code

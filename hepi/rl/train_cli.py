@@ -15,7 +15,10 @@ directory and the result).
 A sweep job whose run directory already holds last.pt (an experiment's sweep directory is fixed)
 resumes from it: re-running an interrupted sweep continues every run instead of restarting it,
 within the run's own max_minutes (summed over its invocations, unlike ``resume=``).
-Ctrl-C or SIGTERM saves last.pt and prints the resume command (exit code 130 / 143).
+Ctrl-C or SIGTERM saves last.pt and prints the resume command (exit code 130 / 143). The end of a
+run says what stopped it, its best evaluation, where best.pt and last.pt are and what to run next.
+A misspelt key, task or model is refused in one line naming the closest valid ones (hepi.rl.overrides);
+``-m ... --cfg job`` prints the config of the sweep's first job.
 Each job's exit code goes to <sweep dir>/jobs.jsonl, so the command's exit code covers jobs that
 ran in other processes (hydra/launcher=joblib, submitit_local, submitit_slurm).
 """
@@ -355,7 +358,7 @@ def run_summary(run_dir: str | Path, stopped: str | None = None) -> list[str]:
 
     run_dir = Path(run_dir)
     cfg = OmegaConf.load(run_dir / "config.yaml")
-    log = read_log(run_dir)
+    log = read_log(run_dir) if (run_dir / "log.jsonl").is_file() else []  # Ctrl-C before one iteration
     last = log[-1] if log else {"frames": 0, "iteration": 0}
     lines = [_why_stopped(cfg, last, stopped)]
     best = _best_evaluation(log)
@@ -373,9 +376,13 @@ def run_summary(run_dir: str | Path, stopped: str | None = None) -> list[str]:
     return lines + _next_commands(_as_typed(run_dir), cfg, finished)
 
 
+def _is_multirun(argv: list[str]) -> bool:
+    return "-m" in argv or "--multirun" in argv
+
+
 def _missing_resume(argv: list[str]) -> str | None:
     """The error of a resume=DIR that holds no last.pt (checked before Hydra creates anything)."""
-    if "-m" in argv or "--multirun" in argv:
+    if _is_multirun(argv):
         return None
     for arg in argv:
         key, _, value = arg.partition("=")
@@ -399,7 +406,7 @@ def _bad_sweep(argv: list[str]) -> str | None:
         key, sep, value = arg.partition("=")
         if sep:
             given[key.lstrip("+~")] = value
-    multirun = "-m" in argv or "--multirun" in argv
+    multirun = _is_multirun(argv)
     experiment, experiments = given.get("experiment"), ", ".join(_choices("experiment"))
     if experiment is not None and experiment not in _choices("experiment"):
         return f"hepi train: unknown experiment {experiment!r}; choose one of: {experiments}"
@@ -457,10 +464,6 @@ def _sweep_codes() -> list[int]:
     with path.open() as f:
         f.seek(SweepJobs.sweep["offset"])
         return [json.loads(line)["exit_code"] for line in f if line.strip()]
-
-
-def _is_multirun(argv: list[str]) -> bool:
-    return "-m" in argv or "--multirun" in argv
 
 
 def _first_job_argv(argv: list[str], overrides: list[str]) -> list[str]:
