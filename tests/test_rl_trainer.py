@@ -139,9 +139,8 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
 
 
 def test_cli_errors_list_the_choices(capsys, tmp_path):
-    with pytest.raises(SystemExit):
-        train_cli.main(["model=nope", f"runs_root={tmp_path}"])
-    assert "hepi" in capsys.readouterr().err  # Hydra lists the available models
+    assert train_cli.main(["model=nope", f"runs_root={tmp_path}"]) == 2
+    assert "unknown model 'nope'; choose one of: empn, " in capsys.readouterr().err
     code = train_cli.main([*TINY, "algo.kind=kld", f"runs_root={tmp_path}"])
     assert code == 2 and "kl, w2, frobenius" in capsys.readouterr().err
     code = train_cli.main([*TINY, "rollout_steps=50", f"runs_root={tmp_path}"])
@@ -155,8 +154,7 @@ def test_cli_train_then_resume(tmp_path):
     assert (run_dir / "last.pt").is_file() and (run_dir / "best.pt").is_file()
     assert train_cli.main([f"resume={run_dir}", "total_frames=600"]) == 0
     assert [r["frames"] for r in read_log(run_dir)] == [300, 600]
-    with pytest.raises(SystemExit):  # bad group value on a resume: Hydra lists the choices
-        train_cli.main([f"resume={run_dir}", "algo=sgd"])
+    assert train_cli.main([f"resume={run_dir}", "algo=sgd"]) == 2  # a bad group value on a resume
 
 
 def test_sharded_updates_match_unsharded_ones(full_run, tmp_path):
