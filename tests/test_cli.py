@@ -5,6 +5,7 @@ budget on resume, log, progress bar, Ctrl-C) and `hepi render`; the packaging of
 import random
 import shlex
 import shutil
+import subprocess
 import tomllib
 from importlib.metadata import version
 from pathlib import Path
@@ -44,9 +45,30 @@ def test_bench_lists_and_rejects(capsys):
     assert "unknown benchmark 'nope'" in capsys.readouterr().err
 
 
-def test_every_benchmark_script_exists():
-    for script, _ in bench.BENCHMARKS.values():
-        assert (bench.BENCHMARKS_DIR / script).is_file(), script
+def test_every_benchmark_script_exists_and_takes_out_where_listed():
+    for script, _, takes_out in bench.BENCHMARKS.values():
+        source = (bench.BENCHMARKS_DIR / script).read_text()
+        assert ('"--out"' in source) == takes_out, script
+
+
+def test_bench_writes_to_the_current_directory_not_the_committed_results(tmp_path, monkeypatch, capsys):
+    committed = bench.BENCHMARKS_DIR / "results" / "env_throughput.json"
+    before = committed.read_bytes()
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["bench", "env", "--tasks", "rigid-sliding", "--sizes", "2", "--repeats", "1"]) == 0
+    assert committed.read_bytes() == before
+    assert (tmp_path / "bench" / "env.json").is_file()
+    assert capsys.readouterr().out.splitlines()[-1] == "hepi bench: results in bench/env.json"
+    assert bench.script_args("env", ["--out", "mine.json"]) == (["--out", "mine.json"], None)
+
+
+def test_what_the_commands_write_by_default_is_ignored_by_git():
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    paths = ["bench/env.json", "videos/rope-closing-scripted.mp4", "runs/x/render-best.mp4",
+             "report/index.md"]
+    ignored = subprocess.run(["git", "-C", str(ROOT), "check-ignore", *paths], capture_output=True, text=True)
+    assert ignored.stdout.split() == paths
 
 
 def test_version_comes_from_the_package_metadata(capsys):
@@ -84,6 +106,36 @@ def test_config_error_leaves_no_run_dir(flags, bad, tmp_path, capsys):
     assert len(lines) == 1 + len(flags) and all(ln.startswith("hepi train: ") for ln in lines)
 
 
+@pytest.mark.parametrize("bad, message", [
+    (["num_env=16"], "unknown key 'num_env'; did you mean num_envs or eval.num_envs? (every key: hepi train"),
+    (["eval.num_env=3"], "unknown key 'eval.num_env'; did you mean eval.num_envs"),
+    (["task=rigid-slidng"], "unknown task 'rigid-slidng'; did you mean rigid-sliding"),
+    (["model=hepii"], "unknown model 'hepii'; did you mean hepi? choose one of: empn, "),
+    (["-m", "model=hepi,empnn"], "unknown model 'empnn'; did you mean empn?"),
+    (["model.options.hiden=3"], "not set by this config; did you mean model.options.hidden"),
+    (["model.options.hiden=3"], "(a new option: +model.options.hiden=3; the options: hepi train --cfg job)"),
+])
+def test_a_misspelt_key_or_choice_is_one_line_with_the_closest_names(bad, message, tmp_path, capsys):
+    assert train_cli.main([*TINY, *bad, f"runs_root={tmp_path}"]) == 2
+    assert list(tmp_path.iterdir()) == []
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1, captured.err
+    assert captured.err.startswith("hepi train: ") and message in captured.err, captured.err
+    assert "+num_env" not in captured.err
+
+
+@pytest.mark.parametrize("sweep, job", [
+    (["seed=0,1"], "seed=0"),
+    (["experiment=main", "scale=smoke"], "experiment=main scale=smoke task=rigid-sliding model=hepi seed=0"),
+])
+def test_cfg_job_of_a_sweep_prints_its_first_jobs_config(sweep, job, tmp_path, capsys):
+    assert train_cli.main(["-m", "preset=cpu", f"runs_root={tmp_path}", *sweep, "--cfg", "job"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == f"# the first job of the sweep: hepi train preset=cpu runs_root={tmp_path} {job}"
+    assert "seed: 0" in lines and "  id: rigid-sliding" in lines
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_resume_of_a_missing_run_creates_nothing(tmp_path, capsys):
     assert train_cli.main([f"resume={tmp_path / 'nope'}"]) == 2
     assert not (tmp_path / "nope").exists()
@@ -102,7 +154,32 @@ def trained(tmp_path_factory) -> Path:
 def test_train_log_records_config_run_dir_and_result(trained):
     log = (trained / "train_cli.log").read_text()
     assert "task=rigid-sliding model=gnn algo=trpl seed=0" in log
-    assert f"run directory: {trained}" in log and "done: " in log and "eval/success_rate=" in log
+    assert f"run directory: {trained}" in log
+    assert "done: total_frames=200 reached (iteration 1, " in log and "best evaluation: success " in log
+    assert f"checkpoints: {trained / 'best.pt'} (the best evaluation's), {trained / 'last.pt'}" in log
+    assert f"next: hepi train resume={trained} total_frames=400 " in log
+
+
+def test_the_end_of_a_run_says_what_stopped_it_and_what_to_run_next(trained, tmp_path, monkeypatch):
+    run_dir = shutil.copytree(trained, tmp_path / "run")
+    config = run_dir / "config.yaml"
+    config.write_text(config.read_text().replace("total_frames: 200", "total_frames: 2000000"))
+    monkeypatch.chdir(tmp_path)
+    budget, best, saved, *commands = train_cli.run_summary(run_dir)
+    assert budget.startswith("stopped by the budget max_minutes=0.001 at 200 of 2.00M frames (iteration 1, ")
+    assert best.startswith("best evaluation: success 0%, return ") and best.endswith(
+        " at 200 frames (iteration 1); 2 scenes")
+    assert saved == "checkpoints: run/best.pt (the best evaluation's), run/last.pt (to resume from)"
+    assert [c.split("#")[0].strip() for c in commands] == [
+        "next: hepi train resume=run", "hepi eval run", "hepi render --run run"]
+    assert train_cli.run_summary(run_dir, "interrupted")[0].startswith("interrupted at 200 of 2.00M frames")
+
+
+def test_eval_prints_the_file_it_wrote(trained, tmp_path, capsys):
+    run_dir = shutil.copytree(trained, tmp_path / "run")
+    assert cli.main(["eval", str(run_dir)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == f"wrote {run_dir / 'eval.json'}"
+    assert (run_dir / "eval.json").is_file()
 
 
 def test_resume_gets_a_fresh_budget_of_max_minutes(trained, tmp_path, capsys):
@@ -213,6 +290,28 @@ def test_render_shows_progress(tmp_path, capsys):
                         "--height", "24", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "render" in printed and "100/100" in printed and out.is_file()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--task", "rigid-slidng"], "unknown task 'rigid-slidng'; did you mean rigid-sliding"),
+    (["--task", "rigid-sliding", "--num-envs", "0"], "--num-envs must be >= 1; got 0"),
+    (["--task", "rigid-sliding", "--out", "x.avi"], "unknown video format '.avi'; use .mp4 or .gif"),
+])
+def test_render_refuses_bad_arguments_in_one_line_before_rendering(args, message, tmp_path, monkeypatch,
+                                                                   capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["render", *args]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and message in captured.err, captured.err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_render_without_out_writes_into_videos(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["render", "--task", "rigid-sliding", "--policy", "random", "--num-envs", "1",
+                     "--width", "32", "--height", "24"]) == 0
+    assert (tmp_path / "videos" / "rigid-sliding-random.mp4").is_file()
+    assert "wrote videos/rigid-sliding-random.mp4" in capsys.readouterr().out
 
 
 def test_configs_ship_with_the_package():

@@ -37,7 +37,8 @@ warm-up), so the returned obs is the first obs of the new episodes (with ``keep_
 adapters hand it out). ``reset()`` re-seeds the RNG, so it gives the same scenes every time;
 ``reset_episodes()`` draws the next scenes of the RNG as it stands. An env whose physics blows up
 (MuJoCo warning, non-finite or huge qpos/qvel) is reset to a new scene in place, keeps the
-shared clock, and is counted in ``info["instabilities"]`` and ``self.total_instabilities``.
+shared clock, has ``truncated`` True at that step, and is counted in ``info["instabilities"]`` and
+``self.total_instabilities``.
 
 Scenes: ``get_state()`` returns every env's physics state (MuJoCo's mjSTATE_INTEGRATION row, solver
 warm start included), the scene arrays, the episode clock, the previous action and the RNG state;
