@@ -11,8 +11,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-TOP = ("hepi", "tests", "benchmarks", "scripts", "configs", "docs")  # what a repository path starts with
-CODE_DIRS = ("hepi", "tests", "benchmarks", "scripts")  # where a bare file name (`kl.py`) is looked up
+# what a repository path starts with
+TOP = ("hepi", "tests", "benchmarks", "scripts", "examples", "configs", "docs")
+# where a bare file name (`kl.py`) is looked up
+CODE_DIRS = ("hepi", "tests", "benchmarks", "scripts", "examples")
 SPAN = re.compile(r"`([^`\n]+)`")
 PATH = re.compile(rf"^(?:{'|'.join(TOP)})/[\w./-]*$")
 DOTTED = re.compile(r"^(?![\w.]+\.(?:py|md|yaml|json)$)(hepi(?:\.\w+)+)(?:\(.*\))?$")
