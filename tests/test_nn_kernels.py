@@ -18,6 +18,13 @@ def _grads(out, inputs, g):
     return torch.autograd.grad(out, inputs, g)
 
 
+def _conv_modules(P: int, H: int, C: int) -> tuple[torch.nn.Sequential, torch.nn.Linear]:
+    """A spatial convolution's basis embedding (Linear, GELU, Linear, GELU) and bias-free kernel, float64."""
+    embed = torch.nn.Sequential(torch.nn.Linear(P, H), torch.nn.GELU(), torch.nn.Linear(H, H),
+                                torch.nn.GELU())
+    return embed.to(D64), torch.nn.Linear(H, C, bias=False).to(D64)
+
+
 def _reference_conv(poly, embed, kernel, x, idx, valid):
     """Plain autograd: materialized basis, gathered senders, masked sum."""
     basis = embed(poly)
@@ -39,9 +46,7 @@ def test_spatial_conv_matches_plain_autograd(complete, block_rows, keep, monkeyp
     monkeypatch.setattr(kernels, "KEEP_BYTES", keep)
     g = torch.Generator().manual_seed(0)
     B, Ns, K, O, P, H, C = 5, 7, 3, 4, 6, 8, 5
-    embed = torch.nn.Sequential(torch.nn.Linear(P, H), torch.nn.GELU(), torch.nn.Linear(H, H),
-                                torch.nn.GELU()).to(D64)
-    kernel = torch.nn.Linear(H, C, bias=False).to(D64)
+    embed, kernel = _conv_modules(P, H, C)
     x = torch.randn(B, Ns, O, C, generator=g, dtype=D64, requires_grad=True)
     if complete:
         idx, Nd, K = None, 2, Ns
@@ -68,9 +73,7 @@ def test_a_second_backward_recomputes_what_the_first_used_from_the_forward_pass(
     monkeypatch.setattr(kernels, "BLOCK_ROWS", 40)
     g = torch.Generator().manual_seed(5)
     B, Ns, K, O, P, H, C = 4, 6, 3, 4, 6, 8, 5
-    embed = torch.nn.Sequential(torch.nn.Linear(P, H), torch.nn.GELU(), torch.nn.Linear(H, H),
-                                torch.nn.GELU()).to(D64)
-    kernel = torch.nn.Linear(H, C, bias=False).to(D64)
+    embed, kernel = _conv_modules(P, H, C)
     x = torch.randn(B, Ns, O, C, generator=g, dtype=D64, requires_grad=True)
     valid = (torch.rand(B, 2 if complete else Ns, Ns if complete else K, generator=g) > 0.3).to(D64)
     idx = None if complete else torch.where(valid > 0, torch.randint(0, Ns, valid.shape, generator=g), Ns)
@@ -247,9 +250,7 @@ def test_spatial_conv_with_reverse_pairs_matches_plain_autograd(block_rows, per_
     poly = _poly(nbr, grid)
     frame = planar_frames(grid, 2) if per_edge else None
     rows = polynomial_features(nbr.rel[..., :2], 2)[..., None, :] if per_edge else poly
-    embed = torch.nn.Sequential(torch.nn.Linear(poly.shape[-1], H), torch.nn.GELU(), torch.nn.Linear(H, H),
-                                torch.nn.GELU()).to(D64)
-    kernel = torch.nn.Linear(H, C, bias=False).to(D64)
+    embed, kernel = _conv_modules(poly.shape[-1], H, C)
     x = torch.randn(B, N, O, C, generator=g, dtype=D64, requires_grad=True)
     params = [x, *embed.parameters(), kernel.weight]
     pairs = reverse_pairs(nbr.idx, nbr.valid, O) if share else None
