@@ -1,4 +1,4 @@
-"""Memory-lean autograd functions for the hot path of the fibre-bundle convolution.
+"""Fused autograd functions for the hot path of the fibre-bundle convolution.
 
 Work runs in blocks of graphs (rows), so that the temporaries of a block stay in cache. What
 backward needs of a block (the per-edge kernel, the gathered sender features, activations) is kept
@@ -201,10 +201,11 @@ class SpatialConv(Function):
             if block is None:
                 basis, kernel, xs = mlp.forward(rows.poly(s)), None, senders.block(s)
             else:
-                mlp.load(block[0])
-                rows.load(block[1])
+                mlp_state, rows_state, kernel, xs = block
+                mlp.load(mlp_state)
+                rows.load(rows_state)
                 senders.select(s)
-                basis, kernel, xs = mlp.basis, block[2], block[3]
+                basis = mlp.basis
             g = grad[s, :, None].to(cdt)  # [n, Nd, 1, O, C]
             with record_function("spatial_aggregation"):
                 d_kernel = torch.mul(xs, g, out=ws.take("d_kernel", n * Nd * K * O, C).view_as(xs))
@@ -216,9 +217,7 @@ class SpatialConv(Function):
                     kernel = rows.expand(torch.mm(basis, wk_c.T, out=rows.own(C))).view(n, Nd, K, O, C)
             if senders.need_grad:
                 with record_function("spatial_aggregation"):
-                    d_xs = kernel.mul_(g) if block is None else torch.mul(
-                        kernel, g, out=ws.take("d_xs", n * Nd * K * O, C).view_as(kernel))
-                    senders.add_grad(s, d_xs)
+                    senders.add_grad(s, kernel.mul_(g))  # a kept kernel is not read again
             mlp.backward(d_basis)
         return None, *mlp.grads(), d_wk, senders.grad(), None, None, None, None
 
