@@ -21,6 +21,7 @@ import torch
 from torch import Tensor
 
 EDGE_TYPES = ("obj->obj", "act->act", "obj->act")
+KNN_BLOCK = 1 << 18  # squared distances per block of knn (1 MiB of float32)
 
 
 @dataclass
@@ -141,16 +142,29 @@ def knn(pos: Tensor, mask: Tensor, k: int) -> Tensor:
 
     pos: [B, N, 3], mask: [B, N] bool -> [B, N, k] long. Rows of padded nodes (and surplus
     neighbours when a sample has fewer than k + 1 real nodes) point at the node itself.
+    Squared distances (exact differences) are computed in blocks of about ``KNN_BLOCK`` entries
+    (whole samples, or rows of one sample when N is large): no [B, N, N] tensor is made.
     """
     B, N, _ = pos.shape
     k_eff = min(k, N - 1)
-    dist = torch.cdist(pos, pos)  # [B, N, N]
-    invalid = ~mask[:, None, :] | torch.eye(N, dtype=torch.bool, device=pos.device)[None]
-    dist = dist.masked_fill(invalid, float("inf"))
-    d, idx = dist.topk(k_eff, dim=-1, largest=False)  # [B, N, k_eff]
-    self_idx = torch.arange(N, device=pos.device)[None, :, None].expand(B, N, k_eff)
-    bad = torch.isinf(d) | ~mask[:, :, None]
-    idx = torch.where(bad, self_idx, idx)
-    if k_eff < k:
-        idx = torch.cat([idx, self_idx[..., :1].expand(B, N, k - k_eff)], dim=-1)
-    return idx
+    node = torch.arange(N, device=pos.device)
+    own = node[None, :, None].expand(B, N, k)
+    if k_eff < 1:
+        return own.clone()
+    coords = pos.transpose(1, 2).contiguous()  # [B, 3, N]
+    padding = torch.zeros(B, N, dtype=pos.dtype, device=pos.device).masked_fill_(~mask, float("inf"))
+    d = pos.new_empty(B, N, k_eff)
+    idx = torch.empty(B, N, k_eff, dtype=torch.long, device=pos.device)
+    samples, rows = max(1, KNN_BLOCK // (N * N)), max(1, min(N, KNN_BLOCK // N))
+    for b in range(0, B, samples):
+        s = slice(b, b + samples)
+        for i in range(0, N, rows):
+            r = slice(i, i + rows)
+            d2 = padding[s, None, :].repeat(1, min(N, i + rows) - i, 1)  # [b, r, N]: inf at padded senders
+            for c in range(3):
+                d2.add_((coords[s, c, r, None] - coords[s, c, None, :]).square_())
+            d2.diagonal(offset=i, dim1=1, dim2=2).fill_(float("inf"))  # self
+            dist, nearest = torch.topk(d2, k_eff, dim=-1, largest=False)
+            d[s, r], idx[s, r] = dist, nearest
+    idx = torch.where(torch.isinf(d) | ~mask[:, :, None], own[..., :k_eff], idx)
+    return torch.cat([idx, own[..., k_eff:]], dim=-1) if k_eff < k else idx
