@@ -261,3 +261,20 @@ def test_iqm_and_ci_match_rliable():
     width = high - low
     assert low == pytest.approx(intervals["m"][0, 0], abs=0.05 * width)
     assert high == pytest.approx(intervals["m"][1, 0], abs=0.05 * width)
+
+
+@pytest.mark.parametrize("values", [[-14.041, -14.046, -14.043], [-3.0, -1.0], [0.25], [1200.0, 1210.5]])
+def test_heat_map_colour_ticks_differ(values):
+    low, high, fmt = report.colour_range(np.array(values))
+    assert low <= min(values) and high >= max(values) and high > low
+    ticks = np.linspace(low, high, 5)
+    assert len({fmt % t for t in ticks}) == 5  # five colorbar ticks, five labels
+
+
+def test_a_curve_of_one_evaluation_is_drawn_as_a_point(tmp_path, monkeypatch):
+    run = _fake_run(tmp_path, "rigid-sliding", "hepi", 0, [(-3.0, 0.2)])  # one evaluation
+    markers, save = [], report._save
+    monkeypatch.setattr(report, "_save", lambda fig, path: markers.append(
+        [line.get_marker() for ax in fig.axes for line in ax.lines]) or save(fig, path))
+    report.plot_curves(report.cells_of([report.load_run(run)]), tmp_path, reps=10)
+    assert markers and all(m == ["o"] for m in markers)

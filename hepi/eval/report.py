@@ -298,7 +298,8 @@ def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames",
                     continue
                 frames, minutes, ys = shared_points(rs, m)  # ys [seeds, points]
                 xs = frames if x == "frames" else np.median(minutes, axis=0)
-                ax.plot(xs, iqm(ys, axis=0), label=f"{label(rs[0])} ({len(ys)} seeds)")
+                ax.plot(xs, iqm(ys, axis=0), marker="o", markersize=3,  # one evaluation: a point
+                        label=f"{label(rs[0])} ({len(ys)} seeds)")
                 if len(ys) > 1:
                     ax.fill_between(xs, *bootstrap_band(ys, reps=reps), alpha=0.2)
             ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
@@ -401,6 +402,16 @@ def _robustness_point(run: dict, e: dict) -> tuple[str, float, float] | None:
             float(changes.get("noise-pos", 0.0)), float(changes.get("noise-vel", 0.0)))
 
 
+def colour_range(values: np.ndarray) -> tuple[float, float, str]:
+    """A heat map's colour limits and tick format: the values' range (widened to 1 around a single
+    value), with as many decimals as the ticks need to differ (about 5 ticks on a colorbar)."""
+    low, high = float(values.min()), float(values.max())
+    if not high > low:
+        low, high = low - 0.5, high + 0.5
+    decimals = max(0, 1 - int(np.floor(np.log10((high - low) / 5))))
+    return low, high, f"%.{decimals}f"
+
+
 def robustness(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Path]:
     """Per cell: IQM return over seeds on every (resolution, position noise, velocity noise) that its
     runs were evaluated at; a table and a heat map per cell (none without noise or resolution
@@ -425,11 +436,10 @@ def robustness(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Pat
         pos, vel = sorted({p[1] for p in grid}), sorted({p[2] for p in grid})
         fig, axes = plt.subplots(1, len(resolutions), figsize=(3.6 * len(resolutions) + 1, 3.6),
                                  squeeze=False, layout="constrained")
-        values = np.array(list(grid.values()))
+        low, high, fmt = colour_range(np.array(list(grid.values())))
         for ax, res in zip(axes.flat, resolutions, strict=True):
             mat = np.array([[grid.get((res, p, v), np.nan) for v in vel] for p in pos])
-            im = ax.imshow(mat, cmap="viridis", vmin=values.min(), vmax=values.max(), origin="lower",
-                           aspect="auto")
+            im = ax.imshow(mat, cmap="viridis", vmin=low, vmax=high, origin="lower", aspect="auto")
             for i, j in np.ndindex(mat.shape):
                 if np.isfinite(mat[i, j]):
                     ax.text(j, i, f"{mat[i, j]:.2f}", ha="center", va="center", fontsize=7, color="w")
@@ -438,7 +448,7 @@ def robustness(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Pat
             ax.set_xlabel("velocity noise std (m/s)")
             ax.set_ylabel("position noise std (m)")
             ax.set_title(f"{res} resolution", fontsize=9)
-        fig.colorbar(im, ax=axes.ravel().tolist(), label="IQM return", format="%.3g")
+        fig.colorbar(im, ax=axes.ravel().tolist(), label="IQM return", format=fmt)
         fig.suptitle(f"{task} / {label(rs[0])}", fontsize=9)
         stem = f"robustness-{task}-{label(rs[0])}".replace(" + ", "-").replace(", ", "-").replace("=", "")
         fig.savefig(out / f"{stem}.png", dpi=120)
