@@ -3,6 +3,7 @@
     python scripts/learning_summary.py RUN_DIR... [--eval eval-200.json] [--target 0.8] \
         [--out benchmarks/results/learning.json [--append]]
     python scripts/learning_summary.py --table [--out benchmarks/results/learning.json]   # every row
+    python scripts/learning_summary.py --readme     # the README's summary table
 
 Per run: task, model, algo, seed, the task options that define the benchmark (features, yaw rule,
 shapes), the budget, frames and frames/s, the first evaluation at or above ``--target`` success
@@ -23,7 +24,7 @@ import yaml
 from omegaconf import OmegaConf
 
 from hepi.rl.logger import read_log
-from hepi.tasks.registry import task_class
+from hepi.tasks.registry import list_tasks, task_class
 
 DEFAULT_OUT = Path(__file__).parents[1] / "benchmarks" / "results" / "learning.json"
 
@@ -103,6 +104,38 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def latest_preset_runs(rows: list[dict]) -> dict[tuple, list[dict]]:
+    """The rows of ``preset=cpu`` runs with the benchmark's task options (no ``task.options.``
+    override), the latest run of each seed, per (task, model + algo) in the registry's task order."""
+    latest: dict[tuple, dict] = {}
+    for r in rows:
+        how = r.get("command") or ""
+        if "preset=cpu" in how.split() and "task.options." not in how:
+            key = (r["task"], f"{r['model']} + {r['algo']}", r["seed"])
+            if key not in latest or r["run"].rsplit("-", 2)[-2:] > latest[key]["run"].rsplit("-", 2)[-2:]:
+                latest[key] = r
+    cells: dict[tuple, list[dict]] = {}
+    order = {t: i for i, t in enumerate(list_tasks())}
+    for key in sorted(latest, key=lambda k: (order[k[0]], k[1], k[2])):
+        cells.setdefault(key[:2], []).append(latest[key])
+    return cells
+
+
+def readme_table(rows: list[dict]) -> str:
+    """The README's summary: per task and method, each seed's best.pt success on the final
+    evaluation's scenes (``hepi eval``) and the budgets, from the rows of :func:`latest_preset_runs`."""
+    lines = ["| task | method | seeds | best.pt success per seed (scenes) | budget (min) |",
+             "|---|---|---|---|---|"]
+    for (task, method), rs in latest_preset_runs(rows).items():
+        finals = [r.get("final_eval") for r in rs]
+        success = ", ".join("-" if f is None else f"{f['success_rate']:.3f}" for f in finals)
+        scenes = sorted({f["num_episodes"] for f in finals if f})
+        budgets = ", ".join(sorted({f"{r['max_minutes']:g}" for r in rs}, key=float))
+        scenes = ", ".join(map(str, scenes))
+        lines.append(f"| {task} | {method} | {len(rs)} | {success} ({scenes}) | {budgets} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="*", type=Path)
@@ -112,9 +145,12 @@ def main() -> None:
                         help=f"JSON of the rows (--table: {DEFAULT_OUT.name} by default)")
     parser.add_argument("--append", action="store_true", help="keep the rows already in --out")
     parser.add_argument("--table", action="store_true", help="print the table of every row in --out")
+    parser.add_argument("--readme", action="store_true",
+                        help="print the README's summary of the rows in --out (latest preset run per seed)")
     args = parser.parse_args()
-    if args.table:
-        print(markdown(json.loads((args.out or DEFAULT_OUT).read_text())))
+    if args.table or args.readme:
+        rows = json.loads((args.out or DEFAULT_OUT).read_text())
+        print(readme_table(rows) if args.readme else markdown(rows))
         return
     if not args.runs:
         parser.error("give run directories, or --table")

@@ -59,3 +59,14 @@ def test_a_run_is_summarized_with_its_command_and_the_table_prints_every_row(tmp
     assert len(table) == 3 and table[2].startswith("| rigid-sliding | hepi + trpl seed 0 | ")
     assert "| 1 | 60 | 4,000 | 20 | 0.8: 3,000, 3.0 | 0.950 / -0.700 (200 scenes) |" in table[2]
     assert table[2].endswith("seed=0`, then `hepi train resume=RUN max_minutes=30` |")
+
+
+def test_the_readme_results_table_is_generated_from_learning_json():
+    module = _script()
+    rows = json.loads(module.DEFAULT_OUT.read_text())
+    table = module.readme_table(rows)
+    assert table in (SCRIPT.parents[1] / "README.md").read_text(), \
+        "README's results table is stale: paste `python scripts/learning_summary.py --readme`"
+    cells = module.latest_preset_runs(rows)
+    assert all(len({r["seed"] for r in rs}) == len(rs) for rs in cells.values())  # one row per seed
+    assert not any("task.options." in r["command"] for rs in cells.values() for r in rs)
