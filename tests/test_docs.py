@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+# README.md, docs/*.md and the notes of docs/notes/
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
+        *sorted((ROOT / "docs/notes").glob("*.md"))]
 # what a repository path starts with
 TOP = ("hepi", "tests", "benchmarks", "scripts", "examples", "configs", "docs")
 # where a bare file name (`kl.py`) is looked up
@@ -23,6 +25,7 @@ FILE = re.compile(r"^[\w-]+\.(?:py|sh)$")  # a source file (not a run's eval.jso
 NAME = re.compile(r"^(?:([A-Z][A-Za-z0-9]*[a-z][A-Za-z0-9]*|_?[A-Z][A-Z0-9_]+)|(\w+)\(.*\))$")
 NAMES_IN = re.compile(r"((?:`\w+`(?:, | or | and ))*`\w+`) (?:in|of) `([\w/.-]+\.py)`")
 # a machine's absolute path (the roots of Linux and macOS home, temporary and scratch folders)
+LINK = re.compile(r"\]\(([^)\s]+)\)")  # a markdown link's target: ](path#anchor)
 ABSOLUTE = re.compile(r"(?<![\w.-])/(?:home|root|tmp|work|Users|mnt|scratch|private|var/folders)/")
 
 
@@ -172,3 +175,46 @@ def test_results_and_docs_hold_no_absolute_paths(folder, pattern):
     found = [str(p.relative_to(ROOT)) for p in sorted((ROOT / folder).rglob(pattern))
              if ABSOLUTE.search(p.read_text())]
     assert not found, found
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped (but - and _), spaces to -."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def _anchors(doc: Path) -> set[str]:
+    return {_anchor(line.lstrip("#")) for line in doc.read_text().splitlines() if line.startswith("#")}
+
+
+def test_every_relative_link_of_a_doc_resolves():
+    """[text](path) and [text](path#anchor) in README.md, docs/*.md and docs/notes/*.md: the file exists
+    and, where an anchor is given in a markdown file, it names one of its headings."""
+    broken = []
+    for doc in DOCS:
+        for target in LINK.findall(doc.read_text()):
+            if re.match(r"^[a-z]+:", target):  # http:, https:, mailto:
+                continue
+            path, _, anchor = target.partition("#")
+            file = (doc.parent / path).resolve() if path else doc
+            if not file.exists():
+                broken.append((doc.name, target))
+            elif anchor and file.suffix == ".md" and anchor not in _anchors(file):
+                broken.append((doc.name, target))
+    assert not broken, broken
+
+
+def test_a_results_section_a_doc_or_the_code_names_exists():
+    """ "docs/RESULTS.md, Learning" or 'docs/RESULTS.md, "The paper's claims"' names a heading of
+    RESULTS.md (the first words of one, for a bare name)."""
+    headings = [line.lstrip("#").strip() for line in (ROOT / "docs" / "RESULTS.md").read_text().splitlines()
+                if line.startswith("#")]
+    ref = re.compile(r"RESULTS\.md,\s+(?:\"([^\"]+)\"|([A-Z][\w'-]*(?: [A-Z][\w'-]*)*))")
+    files = [*DOCS, *(p for folder in ("hepi", "configs", "benchmarks", "tests", "scripts")
+                      for p in (ROOT / folder).rglob("*") if p.suffix in (".py", ".yaml", ".md"))]
+    missing = []
+    for file in files:
+        for quoted, bare in ref.findall(" ".join(file.read_text().split())):
+            name = quoted or bare
+            if not any(h == name or (bare and h.startswith(name)) for h in headings):
+                missing.append((file.name, name))
+    assert not missing, missing
