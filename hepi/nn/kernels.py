@@ -100,13 +100,13 @@ def _acc_mm(acc: Tensor, a: Tensor, b: Tensor) -> None:
 
 def _acc_colsum(acc: Tensor, a: Tensor) -> None:
     """acc += a.sum(0). CPU sums accumulate low precision in float32 and round once; asking for a
-    float32 result instead takes a path ~9x slower for bfloat16."""
+    float32 result instead takes a much slower path for bfloat16."""
     acc += a.sum(0)
 
 
 def _sum_slots(x: Tensor, out: Tensor) -> None:
     """out = x.sum(2) for x [n, Nd, K, O, C]: K - 1 adds when K is small (a bfloat16 sum over a
-    middle axis of 3 is ~4x slower than two adds; float32 a little slower)."""
+    middle axis of a few slots is slower than the adds, in float32 a little)."""
     K = x.shape[2]
     if K < 2 or K > SLOT_ADDS:
         torch.sum(x, dim=2, out=out)
@@ -233,7 +233,7 @@ class _KernelRows:
 
     Without pairs each row evaluates its own. With ReversePairs only the canonical slots' rows do
     (``poly``, ``own``), padded with zero rows to about a multiple of ROW_QUANTUM: GEMM libraries
-    build a kernel per new shape (oneDNN: ~0.7 ms), and the canonical count changes with every batch.
+    build a kernel per new shape, and the canonical count changes with every batch.
     ``expand`` gathers the kernel of every row (a zero row for invalid slots) and ``reduce`` sums
     the gradients of a pair's two rows onto the canonical one.
     """
@@ -394,7 +394,7 @@ class _SpatialBasis:
         _acc_colsum(self.d_b2, d_h2)
         d_a1 = torch.mm(d_h2, self.w2, out=ws.take("d_a1", rows, H))
         d_h1 = _gelu_backward(d_a1, self.h1, d_a1)
-        # as p.T @ d_h1: 3x faster than d_h1.T @ p for P + 2 = 8
+        # as p.T @ d_h1, not d_h1.T @ p: the faster GEMM layout for the short K = P + 2
         _acc_mm(self.d_w1.T, self.p.T, d_h1.view(self.p.shape[0], -1))
 
     def grads(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
@@ -409,7 +409,8 @@ class FibreMix(Function):
     operand), and the bias added while writing the block back, all in ``compute``.
     In bfloat16 the mix and its input gradient are instead one dense GEMM each with the block-diagonal
     weight W[(o, c), (p, c')] = kernel[p, o, c] delta(c, c') / O: C times the multiply-adds, no layout
-    copies, and on AMX / tensor cores faster (docs/RESULTS.md). The kernel gradient stays per channel.
+    copies, which AMX / tensor cores run faster than the per-channel bmm. The kernel gradient stays per
+    channel.
     """
 
     @staticmethod
@@ -449,8 +450,7 @@ class FibreMix(Function):
             d_x = rows.new_empty(B * N, O, C, dtype=x_dtype)
             kt_t = kt.transpose(1, 2).contiguous()  # [C, p, o]
         d_kt = torch.zeros(kt.shape, dtype=k_dtype, device=kt.device)
-        # float32-sized node blocks in either dtype: the layout copies are fastest at 512 nodes of O C = 1024
-        # (13 k nodes, bf16, fwd+bwd: 256 / 512 / 1024 nodes per block -> 106 / 109 / 147 ms)
+        # float32-sized node blocks in either dtype: the layout copies stay in cache (512 nodes of O C = 1024)
         blocks = _row_blocks(B * N, O * C, torch.float32, rows.device)
         size = blocks[0].stop - blocks[0].start
         gc, xt = kt.new_empty(C, size, O), kt.new_empty(C, O, size)
@@ -463,7 +463,7 @@ class FibreMix(Function):
             xb = xt[:, :, :m].copy_(rows[s].permute(2, 1, 0))  # [C, o, m]
             d_kt += torch.bmm(xb, gb)  # [C, o, p]
         d_kernel = d_kt.permute(2, 1, 0) / O  # [p, o, C]
-        d_bias = grad.reshape(-1, C).sum(0).to(k_dtype)  # as rows: ~15x faster than over (0, 1, 2)
+        d_bias = grad.reshape(-1, C).sum(0).to(k_dtype)  # one sum over rows, not over the axes (0, 1, 2)
         return d_x.view(B, N, O, C), d_kernel, d_bias, None
 
 

@@ -242,8 +242,8 @@ class RigidTask(BatchedTask):
         raise NotImplementedError
 
     def observe(self) -> Graph:
-        # numpy (single-threaded) on purpose: torch's intra-op threads make these small ops
-        # orders of magnitude slower on a busy machine
+        # numpy (single-threaded) on purpose: on small arrays torch's intra-op threads cost more
+        # than the work, most of all on busy cores
         kp = self.keypoints()
         obj_x, act_pos, act_vec, act_s = (np.asarray(x, dtype=np.float32) for x in self.node_features())
         B, N = kp.shape[:2]

@@ -14,8 +14,7 @@ Newton finds it: from t0 = sqrt(4 bound / sum (rho_i - 1)^2) (g's expansion at 0
 0.25 t^2 sum (rho_i - 1)^2), each step narrows the bracket by the sign of g(t) - bound and takes
 the Newton step where it lands inside the bracket, the bracket's midpoint where not (g is not
 convex in t, so Newton alone may leave [0, 1]); it stops when every state's g(t) - bound (or its
-step) is at round-off, and one more Newton step polishes the root (4-8 steps in all, where 60
-bisection steps + 4 Newton steps took 64).
+step) is at round-off, and one more Newton step polishes the root (typically 4-8 steps in all).
 The root is differentiated implicitly:
     dt/drho_i = -(dg/drho_i) / (dg/dt) = -t (rho_i - 1) / u_i^2 / sum_j (rho_j - 1)^2 / u_j^2.
 The covariance projection (root, implicit gradient) runs in float64, the mean projection in the
