@@ -1,7 +1,7 @@
 # Rope-Shaping on a 2-core CPU: 16 envs x 200 steps = 3200 frames per batch. Its returns are about
 # -5000 an episode (the shape descriptor's squared error); reward_scale brings the critic's targets
 # near those of the other tasks (Adam moves a critic's outputs by about lr per step), and the
-# trust-region coefficient is rope-closing's (docs/RESULTS.md, Learning).
+# trust-region coefficient is rope-closing's (docs/notes/rope-shaping.md).
 num_envs: 16
 rollout_steps: 200
 total_frames: 400000
