@@ -26,6 +26,5 @@ hydra:
     chdir: false
     config:
       override_dirname:  # an experiment's run directories: its swept values, not how or where it runs
-        exclude_keys: [experiment, scale, ablation, runs_root, device, threads, shards, keep_freed_memory,
-                       tensorboard, max_minutes, total_frames]
+        exclude_keys: ${hepi_unnamed_keys:}  # the schema's runtime and selector keys (hepi/rl/config.py)
   output_subdir: ${hepi_hydra_subdir:${resume}}  # .hydra; a resume= invocation: .hydra/resume-<time>

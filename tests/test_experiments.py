@@ -200,3 +200,16 @@ def test_the_cpu_scale_gives_every_model_of_a_task_one_frame_budget():
                 assert cfg.total_frames % (cfg.num_envs * cfg.rollout_steps) == 0, (task, model)
                 assert cfg.max_minutes  # the preset's wall-clock cap stays
                 assert cfg.processes == 1  # jobs may run side by side: one process each
+
+
+def test_run_names_leave_out_the_schemas_runtime_and_selector_keys():
+    assert set(train_cli.RESUME_KEYS) == {"device", "threads", "shards", "processes", "keep_freed_memory",
+                                          "total_frames", "max_minutes", "tensorboard"}
+    assert set(train_cli.UNNAMED_KEYS) - set(train_cli.RESUME_KEYS) == {"runs_root", "experiment", "scale",
+                                                                        "ablation"}
+    how = ["processes=2", "threads=1", "shards=1", "max_minutes=5", "total_frames=1000", "tensorboard=false",
+           "runs_root=elsewhere"]
+    with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=["experiment=main", "scale=smoke", "model=hepi", "seed=0",
+                                           "task=rigid-sliding", *how], return_hydra_config=True)
+    assert cfg.hydra.job.override_dirname == "model=hepi,seed=0,task=rigid-sliding"

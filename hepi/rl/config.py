@@ -26,8 +26,20 @@ from omegaconf import OmegaConf
 SCHEMA = "hepi_schema"  # its name in Hydra's ConfigStore (the first entry of configs/config.yaml)
 
 
-def _positive(default, **bounds):
-    return field(default=default, metadata={"min": 1, **bounds})
+# Key roles (``metadata["role"]``), from which the command line derives its key lists:
+# "runtime": how a run executes and for how long, not what it learns (a resumed sweep job may take
+# the sweep's value; not part of an experiment's run directory names); "selector": which sweep
+# runs and where it is written (not part of run directory names either).
+RUNTIME, SELECTOR = {"role": "runtime"}, {"role": "selector"}
+
+
+def _positive(default, **meta):
+    return field(default=default, metadata={"min": 1, **meta})
+
+
+def keys_with_role(role: str) -> tuple[str, ...]:
+    """The top-level keys of TrainConfig whose ``role`` is ``role``, in schema order."""
+    return tuple(f.name for f in dataclasses.fields(TrainConfig) if f.metadata.get("role") == role)
 
 
 @dataclass
@@ -91,7 +103,7 @@ class TrainConfig:
     """The policy objective: name (ppo | trpl) and its options (configs/algo/<name>.yaml)."""
     seed: int = 0
     """Seed of the networks, the training scenes and the action noise."""
-    device: str = "cpu"
+    device: str = field(default="cpu", metadata=RUNTIME)
     """torch device of the networks and updates: cpu | cuda | cuda:N (observations go there once a step)."""
     autocast: bool = False
     """Networks' forward passes under torch.autocast in bfloat16 on ``device`` (mixed precision; the
@@ -100,23 +112,23 @@ class TrainConfig:
     """Physics: mujoco (MuJoCo's C engine on CPU threads) | mujoco-warp (MuJoCo Warp; the warp extra)."""
     warp_device: str | None = None
     """MuJoCo Warp's device (null: cuda:0 when Warp sees a GPU, else its cpu)."""
-    threads: int | None = field(default=None, metadata={"min": 1})
+    threads: int | None = field(default=None, metadata={"min": 1, **RUNTIME})
     """torch CPU threads (null: torch's default)."""
-    shards: int = _positive(1)
+    shards: int = _positive(1, **RUNTIME)
     """Minibatch updates in this many shards on worker threads (CPU)."""
-    processes: int = _positive(1)
+    processes: int = _positive(1, **RUNTIME)
     """Minibatch updates and collection's policy and critic split over this many processes (CPU; 2
     on 2 cores: the trainer's and one worker, which shares the networks' parameters;
     hepi.rl.processes)."""
-    keep_freed_memory: bool = True
+    keep_freed_memory: bool = field(default=True, metadata=RUNTIME)
     """glibc keeps freed memory for reuse: no page faults on large tensors (process-wide)."""
     num_envs: int = _positive(1000)
     """Parallel training environments."""
     rollout_steps: int = _positive(100)
     """Env steps per iteration and env (a multiple of the task's horizon)."""
-    total_frames: int = _positive(20_000_000)
+    total_frames: int = _positive(20_000_000, **RUNTIME)
     """Env steps of all envs to train for."""
-    max_minutes: float | None = field(default=None, metadata={"gt": 0})
+    max_minutes: float | None = field(default=None, metadata={"gt": 0, **RUNTIME})
     """Wall-clock budget of this invocation, training + evaluation (``resume=`` gets it afresh; a
     resumed sweep job's is its run's, summed over invocations); null: none."""
     epochs: int = _positive(5)
@@ -154,17 +166,17 @@ class TrainConfig:
     eval: EvalConfig = field(default_factory=EvalConfig)
     checkpoint_every: int = _positive(1)
     """Iterations between last.pt checkpoints."""
-    tensorboard: bool = True
+    tensorboard: bool = field(default=True, metadata=RUNTIME)
     """Write TensorBoard event files beside log.jsonl."""
-    runs_root: str = "runs"
+    runs_root: str = field(default="runs", metadata=SELECTOR)
     """Where run directories go."""
     resume: str | None = None
     """A run directory to continue exactly."""
-    experiment: Any = None
+    experiment: Any = field(default=None, metadata=SELECTOR)
     """A paper experiment's sweep (configs/experiment/<name>.yaml; set by experiment=NAME)."""
-    scale: str | None = None
+    scale: str | None = field(default=None, metadata=SELECTOR)
     """An experiment's scale: smoke | cpu | paper (configs/scale/)."""
-    ablation: str | None = None
+    ablation: str | None = field(default=None, metadata=SELECTOR)
     """The study of experiment=ablations."""
 
 

@@ -58,8 +58,9 @@ config.register()  # the schema configs/config.yaml starts from
 GROUPS = ("task", "model", "algo", "preset")  # the config groups a user picks; the others are internal
 HYDRA_FILES = {".hydra", "train_cli.log"}  # what Hydra writes into a run directory before the run starts
 # keys a resumed sweep job may take from the sweep's config rather than its saved one (how, not what)
-RESUME_KEYS = ("device", "threads", "shards", "processes", "keep_freed_memory", "tensorboard", "max_minutes",
-               "total_frames")
+RESUME_KEYS = config.keys_with_role("runtime")
+# keys left out of an experiment's run directory names (Hydra's override_dirname): how, where, which sweep
+UNNAMED_KEYS = RESUME_KEYS + config.keys_with_role("selector")
 # hydra/launcher= choices -> the plugin module that provides them (None: Hydra's own)
 LAUNCHERS = {"basic": None, "joblib": "hydra_plugins.hydra_joblib_launcher",
              "submitit_local": "hydra_plugins.hydra_submitit_launcher",
@@ -109,6 +110,7 @@ def _hydra_subdir(resume) -> str:
 if not OmegaConf.has_resolver("hepi_run_dir"):
     OmegaConf.register_new_resolver("hepi_run_dir", _run_dir)
     OmegaConf.register_new_resolver("hepi_hydra_subdir", _hydra_subdir)
+    OmegaConf.register_new_resolver("hepi_unnamed_keys", lambda: list(UNNAMED_KEYS))
 
 
 def _help_template() -> str:
