@@ -8,7 +8,6 @@ A run directory written by ``hepi train`` holds ``last.pt`` (the latest state) a
 
 from __future__ import annotations
 
-import os
 import random
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,7 @@ from torch import Tensor, nn
 from hepi.graph import Graph
 from hepi.nn import make_policy
 from hepi.rl.device import inference_device
+from hepi.rl.files import atomic_write
 from hepi.rl.normalize import VecNormalizer
 from hepi.tasks.registry import spec as task_spec
 
@@ -34,11 +34,8 @@ class CorruptCheckpoint(ValueError):
 
 
 def save(path: str | Path, state: dict[str, Any]) -> None:
-    """Write ``state`` atomically (a temporary file renamed into place)."""
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    """Write ``state`` atomically (:func:`hepi.rl.files.atomic_write`)."""
+    atomic_write(path, lambda tmp: torch.save(state, tmp))
 
 
 def load(path: str | Path) -> dict[str, Any]:

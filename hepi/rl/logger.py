@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 from torch.utils.tensorboard import SummaryWriter
+
+from hepi.rl.files import atomic_write
 
 
 class Logger:
@@ -36,9 +37,7 @@ class Logger:
         if not self.path.exists():
             return
         kept = [r for r in read_log(self.run_dir) if r["frames"] <= max_frames]
-        tmp = self.path.with_suffix(".jsonl.tmp")
-        tmp.write_text("".join(json.dumps(r) + "\n" for r in kept))
-        os.replace(tmp, self.path)
+        atomic_write(self.path, "".join(json.dumps(r) + "\n" for r in kept))
 
     def close(self) -> None:
         if self.writer is not None:

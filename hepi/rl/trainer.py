@@ -20,7 +20,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import os
 import shlex
 import signal
 import threading
@@ -42,6 +41,7 @@ from hepi.rl import checkpoint
 from hepi.rl.config import validated
 from hepi.rl.device import torch_device
 from hepi.rl.episodes import run_episodes
+from hepi.rl.files import atomic_write
 from hepi.rl.gaussian import flat, log_prob
 from hepi.rl.logger import Logger
 from hepi.rl.losses import Losses, make_objective, normalized_advantages
@@ -352,8 +352,8 @@ class Trainer:
         if self.run_dir is None:
             raise ValueError("run_dir is needed to train (checkpoints and logs)")
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        _write(self.run_dir / "config.yaml", OmegaConf.to_yaml(self.cfg))
-        _write(self.run_dir / "task.json", json.dumps(self.task_record(), indent=2) + "\n")
+        atomic_write(self.run_dir / "config.yaml", OmegaConf.to_yaml(self.cfg))
+        atomic_write(self.run_dir / "task.json", json.dumps(self.task_record(), indent=2) + "\n")
         logger = Logger(self.run_dir, tensorboard=self.cfg["tensorboard"])
         logger.truncate(self.frames)  # a resumed run rewrites what followed its checkpoint
         self._snapshot = self.state_dict()
@@ -421,7 +421,7 @@ class Trainer:
         chosen["counters"]["selected"] = rows[best]
         self.save("best", chosen)
         seconds = time.perf_counter() - start
-        _write(self.run_dir / "selection.json", json.dumps(
+        atomic_write(self.run_dir / "selection.json", json.dumps(
             {"num_envs": scenes, "seed": ev["final_seed"], "seconds": seconds, "chosen": best,
              "candidates": rows}, indent=2) + "\n")
         for i, row in enumerate(rows):
@@ -464,13 +464,6 @@ class Trainer:
 def _evaluation(scalars: dict[str, float]) -> dict[str, float]:
     """An iteration's evaluation (success_rate, return_mean) from its ``eval/`` scalars."""
     return {k: scalars[f"eval/{k}"] for k in ("success_rate", "return_mean")}
-
-
-def _write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (a kill leaves the old file or the new one, whole)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def _count(n: int) -> str:
