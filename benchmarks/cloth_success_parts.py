@@ -56,7 +56,7 @@ def main() -> None:
         return judge()
 
     task.success = success
-    episodes = run_episodes(task, run.policy, run.normalizer)
+    episodes = run_episodes(task, run.act)
     near, aligned = last["distance"] < SUCCESS_DIST, last["alignment"] > SUCCESS_ALIGN
     name = args.run.resolve().name  # the run's name, not this machine's path
     result = {"run": name, "checkpoint": f"{name}/{run.path.name}", "options": args.option,

@@ -23,7 +23,7 @@ import torch
 import hepi
 from hepi.eval.noise import add_observation_noise
 from hepi.nn import make_policy
-from hepi.rl.episodes import run_episodes
+from hepi.rl.episodes import Actor, run_episodes
 from hepi.rl.memory import keep_freed_memory
 from hepi.rl.normalize import VecNormalizer
 
@@ -55,7 +55,7 @@ def measure(task_id: str, resolution: str, scenes: int, noise: dict[str, float] 
                                                                  generator)
 
     start = time.perf_counter()
-    run_episodes(task, policy, normalizer, transform=transform)
+    run_episodes(task, Actor.of_policy(policy, normalizer), transform=transform)
     seconds = time.perf_counter() - start
     return {"resolution": resolution, "noise": noise, "obj_nodes": task.spec.num_obj, "scenes": scenes,
             "seconds": seconds, "ms_per_step": 1e3 * seconds / task.spec.horizon,

@@ -22,7 +22,7 @@ import torch
 import hepi
 from hepi.nn.heads import GaussianPolicy
 from hepi.rl.config import EvalConfig
-from hepi.rl.episodes import run_episodes
+from hepi.rl.episodes import Actor, run_episodes
 from hepi.rl.normalize import VecNormalizer
 from hepi.tasks import rope_shaping
 from hepi.tasks.lasa import w_target
@@ -106,7 +106,7 @@ def main() -> None:
     normalizer = VecNormalizer.for_spec(task.spec)
     result = {"task": args.task, "num_envs": args.num_envs, "seed": args.seed, "options": dict(task.options)}
     for name, policy in (("zero", ConstantPolicy(task.spec)), ("random", UniformPolicy(task.spec))):
-        result[name] = run_episodes(task, policy, normalizer)
+        result[name] = run_episodes(task, Actor.of_policy(policy, normalizer))
         r = result[name]
         print(f"{name:7s} success {r['success_rate']:.3f}  return {r['return_mean']:.2f}  " + "  ".join(
             f"{k} {v:.4g}" for k, v in r.items() if k.startswith(("term/", "final/"))), flush=True)

@@ -167,5 +167,5 @@ def test_train_then_evaluate_from_the_checkpoint(registered, tmp_path):
     run = load_policy(tmp_path)
     assert (run.task_id, run.frames) == ("point-reaching", 80)
     task = hepi.make(run.task_id, 4, seed=cfg["eval"]["seed"], **run.task_options)
-    result = run_episodes(task, run.policy, run.normalizer)
+    result = run_episodes(task, run.act)
     assert result["return_mean"] == scalars["eval/return_mean"]  # the same fixed scenes, the same policy

@@ -41,5 +41,5 @@ def test_sharded_gradient_equals_the_whole_batch_gradient(workers):
 def test_bad_worker_counts_and_empty_batches_are_rejected():
     with pytest.raises(ValueError, match="shards: must be a positive int"):
         ShardedBackward(0)
-    with pytest.raises(ValueError, match="batch: must be >= 1"):
+    with pytest.raises(ValueError, match="size: must be >= 1"):
         ShardedBackward(1)(lambda s: (torch.zeros(()), {}), 0)

@@ -68,7 +68,7 @@ def test_ppo_clips_and_anneals():
     action = torch.ones(4, D)
     old_logp = log_prob(mean, var, action) - 1.0  # ratio e^1 > 1 + eps everywhere
     adv = torch.ones(4)
-    loss, stats = obj(mean, var, action, old_logp, mean, var, adv, progress=0.5)
+    loss, stats = obj(mean, var, action, old_logp, mean, var, adv, fraction_done=0.5)
     assert stats["clip_eps"].item() == pytest.approx(0.1)
     assert loss.item() == pytest.approx(-1.1)  # min(r A, clip(r) A) = 1 + 0.1
     assert stats["clip_fraction"] == 1

@@ -18,7 +18,7 @@ from omegaconf import OmegaConf
 from hepi.eval import evaluate
 from hepi.graph import stack_graphs
 from hepi.rl import train_cli
-from hepi.rl.episodes import run_episodes
+from hepi.rl.episodes import Actor, run_episodes
 from hepi.rl.logger import read_log
 from hepi.rl.memory import keep_freed_memory
 from hepi.rl.trainer import Trainer, TrainingDiverged
@@ -126,13 +126,13 @@ def test_eval_writes_json_with_fixed_scenes(full_run):
 def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
     trainer = Trainer(_cfg(), run_dir=tmp_path, progress=False)
 
-    good = trainer.losses.objective
+    good = trainer.learner.losses.objective
 
     def nan_after_first(mean, var, *args):
         loss, stats = good(mean, var, *args)
         return (loss * float("nan") if trainer.iteration >= 1 else loss), stats
 
-    trainer.losses.objective = nan_after_first
+    trainer.learner.losses.objective = nan_after_first
     with pytest.raises(TrainingDiverged, match="non-finite loss at iteration 2"):
         trainer.train()
     assert torch.load(tmp_path / "last.pt", weights_only=True)["counters"]["iteration"] == 1
@@ -179,7 +179,7 @@ def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
     trains the same networks as one process, to float32 round-off; the worker stops with close()."""
     full, _ = full_run
     split = Trainer(_cfg("processes=2"), run_dir=tmp_path, progress=False)
-    worker = split.processes.workers[0]
+    worker = split.learner.executor.processes.workers[0]
     assert worker.is_alive()
     split.train()
     _assert_same_networks(split, full)
@@ -188,23 +188,23 @@ def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
 
 
 def test_collection_forward_over_two_processes_matches_one_process():
-    """Trainer.act with processes=2 (the worker computing the later shard of the envs: 2 of 3) gives
-    one process's mean, std and value; after a step of the shared parameters the worker's outputs
-    follow it, and a batch of another size gets new shared buffers; evaluate() acts through it."""
+    """The executor's forward with processes=2 (the worker computing the later shard of the envs: 2
+    of 3) gives one process's mean, std and value; after a step of the shared parameters the worker's
+    outputs follow it, and a batch of another size gets new shared buffers; evaluate() acts through it."""
     split = Trainer(_cfg("processes=2", "eval.num_envs=3"), run_dir=None, progress=False)
     try:
-        obs = split.normalizer(split.obs)
+        obs = split.normalizer(split.learner.obs)
         for graph in (obs, stack_graphs([obs, obs]), obs):
             for p in split.policy.parameters():  # in place: the worker shares them
                 p.data.add_(0.01 * torch.randn_like(p))
-            want = split.losses.forward(graph)
-            got = split.act(graph)
+            want = split.learner.networks.outputs(graph)
+            got = split.learner.executor.forward(graph)
             for a, b in zip(want, got, strict=True):
                 assert b.shape == a.shape
                 torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
         # the trainer's evaluation acts through the same split: one process's episodes
         got = split.evaluate()
-        want = run_episodes(split._eval_task, split.policy, split.normalizer)
+        want = run_episodes(split._eval_task, Actor.of_policy(split.policy, split.normalizer))
         assert got.keys() == want.keys() and got["num_episodes"] == 3
         for k in want:
             assert got[k] == pytest.approx(want[k], rel=1e-4, abs=1e-5), k
@@ -216,7 +216,7 @@ def test_an_update_process_ends_when_its_trainer_is_killed():
     """SIGKILL gives the worker no "stop": it notices its parent is gone and exits by itself."""
     code = ("import time\nfrom hepi.rl.train_cli import compose_config\nfrom hepi.rl.trainer import Trainer\n"
             f"t = Trainer(compose_config({[*TINY, 'processes=2']!r}), run_dir=None, progress=False)\n"
-            "print(t.processes.workers[0].pid, flush=True)\ntime.sleep(120)\n")
+            "print(t.learner.executor.processes.workers[0].pid, flush=True)\ntime.sleep(120)\n")
     trainer = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     worker = int(trainer.stdout.readline())
     os.kill(trainer.pid, signal.SIGKILL)
@@ -296,8 +296,8 @@ class _LrRecordingTrainer(Trainer):
 
     def update(self, batch):
         stats = super().update(batch)
-        self.lrs = [*getattr(self, "lrs", []), self.opt_actor.param_groups[0]["lr"],
-                    self.opt_critic.param_groups[0]["lr"]]
+        self.lrs = [*getattr(self, "lrs", []), self.learner.opt_actor.param_groups[0]["lr"],
+                    self.learner.opt_critic.param_groups[0]["lr"]]
         return stats
 
 

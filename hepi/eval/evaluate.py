@@ -155,7 +155,7 @@ def evaluate(run: PolicyCheckpoint, options: dict[str, Any] | None = None,
     def noisy(obs):
         return add_observation_noise(obs, task.spec, noise["pos"], noise["vel"], generator)
 
-    result = run_episodes(task, run.policy, run.normalizer, str(run.device), noisy)
+    result = run_episodes(task, run.act, noisy)
     result.update({"name": eval_name(changes), "changes": changes, "task_options": _listed(task.options),
                    "noise": noise})
     result.update({"checkpoint": str(run.path), "frames": run.frames, "iteration": run.iteration,

@@ -49,18 +49,19 @@ class ShardedBackward:
         self.workers = workers
         self.pool = ThreadPoolExecutor(workers, thread_name_prefix="hepi-shard") if workers > 1 else None
 
-    def __call__(self, loss_fn: LossFn, batch: int) -> tuple[Tensor, dict[str, Tensor]]:
-        """-> (loss, stats) of the whole batch: shard values weighted by shard size, detached.
+    def __call__(self, loss_fn: LossFn, size: int) -> tuple[Tensor, dict[str, Tensor]]:
+        """-> (loss, stats) of the whole batch of ``size`` samples: shard values weighted by shard
+        size, detached.
 
         ``loss_fn(s)`` gets a slice of the batch and returns (mean loss, stats) of those samples;
         its backward runs on the same worker.
         """
-        if batch < 1:
-            raise ValueError(f"batch: must be >= 1, got {batch}")
-        shards = shard_slices(batch, min(self.workers, batch))
+        if size < 1:
+            raise ValueError(f"size: must be >= 1, got {size}")
+        shards = shard_slices(size, min(self.workers, size))
 
         def run(s: slice) -> tuple[Tensor, dict[str, Tensor]]:
-            return weighted_backward(loss_fn, s, batch)
+            return weighted_backward(loss_fn, s, size)
 
         if self.pool is None or len(shards) == 1:
             results = [run(s) for s in shards]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -18,9 +19,10 @@ import torch
 from torch import Tensor, nn
 
 from hepi.graph import Graph
-from hepi.nn import make_policy
 from hepi.rl.device import inference_device
+from hepi.rl.episodes import Actor
 from hepi.rl.files import atomic_write
+from hepi.rl.networks import build_networks
 from hepi.rl.normalize import VecNormalizer
 from hepi.tasks.registry import spec as task_spec
 
@@ -129,11 +131,14 @@ class PolicyCheckpoint:
         if self.config.get("threads"):
             torch.set_num_threads(int(self.config["threads"]))
 
-    @torch.no_grad()
+    @cached_property
+    def actor(self) -> Actor:
+        """Observe -> normalize -> the policy's mean, on this checkpoint's frozen statistics."""
+        return Actor.of_policy(self.policy, self.normalizer, self.device)
+
     def act(self, obs: Graph) -> Tensor:
         """The policy's mean action [B, *action_shape] (float32, CPU) for a raw observation."""
-        mean, _ = self.policy.mean_std(self.normalizer(obs).to(self.device))
-        return mean.float().cpu()
+        return self.actor(obs)
 
 
 def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
@@ -157,7 +162,7 @@ def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
     options = dict(cfg["task"].get("options") or {})
     spec = task_spec(cfg["task"]["id"], **options)
     device = inference_device(cfg["device"])
-    policy = make_policy(cfg["model"]["name"], spec, **(cfg["model"].get("options") or {}))
+    policy = build_networks(cfg, spec).policy
     policy.load_state_dict(state["policy"])
     normalizer = VecNormalizer.for_spec(spec, floor=cfg["normalizer"]["floor"])
     normalizer.load_state_dict(state["normalizer"])

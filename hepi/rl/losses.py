@@ -1,23 +1,28 @@
-"""The actor + critic loss of a minibatch: what the trainer and its update processes compute.
+"""The actor + critic loss of a minibatch (shard): what the learner's every way of running a
+minibatch step computes (this thread, worker threads, update processes).
 
-    losses = Losses(policy, critic, objective, cfg)
-    loss, stats = losses(mb, normalized_advantages(mb.advantages), progress)
+    losses = Losses(networks, objective, cfg)
+    loss_of = losses.of_minibatch(samples, idx, fraction_done)
+    loss, stats = loss_of(slice(0, len(idx)))  # the whole minibatch
 """
 
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable
 from typing import Any
 
 import torch
 from torch import Tensor
 
-from hepi.graph import Graph
 from hepi.rl.gaussian import flat
+from hepi.rl.networks import Networks
 from hepi.rl.ppo import PPOObjective
-from hepi.rl.rollout import Batch
+from hepi.rl.rollout import Samples
 from hepi.rl.trpl.objective import TRPLObjective
 
+# a shard (slice) of a minibatch -> its mean loss and statistics
+ShardLoss = Callable[[slice], tuple[Tensor, dict[str, Tensor]]]
 ALGOS = {"ppo": PPOObjective, "trpl": TRPLObjective}
 
 
@@ -42,25 +47,12 @@ def normalized_advantages(adv: Tensor) -> Tensor:
 
 
 class Losses:
-    """Policy objective + ``critic_coef`` x value loss (clipped at ``value_clip`` if set) of
-    ``policy`` and ``critic`` on a (shard of a) minibatch, with the cfg's ``autocast``."""
+    """Policy objective + ``critic_coef`` x value loss (clipped at ``value_clip`` if set) of the
+    networks on a (shard of a) minibatch."""
 
-    def __init__(self, policy: torch.nn.Module, critic: torch.nn.Module, objective: Any, cfg: dict[str, Any]):
-        self.policy, self.critic, self.objective = policy, critic, objective
+    def __init__(self, networks: Networks, objective: Any, cfg: dict[str, Any]):
+        self.networks, self.objective = networks, objective
         self.critic_coef, self.value_clip = cfg["critic_coef"], cfg["value_clip"]
-        self.device_type = torch.device(cfg["device"]).type
-        self.use_autocast = cfg["autocast"]
-
-    def autocast(self) -> torch.autocast:
-        return torch.autocast(self.device_type, dtype=torch.bfloat16, enabled=self.use_autocast)
-
-    def forward(self, obs: Graph) -> tuple[Tensor, Tensor, Tensor]:
-        """Policy mean and std [B, *action_shape] and critic value [B], in float32; with ``autocast``
-        the networks run under torch.autocast in bfloat16 (the objectives stay in float32/64)."""
-        with self.autocast():
-            mean, std = self.policy.mean_std(obs)
-            value = self.critic(obs)
-        return mean.float(), std.float(), value.float()
 
     def value_loss(self, values: Tensor, old_values: Tensor, returns: Tensor) -> Tensor:
         loss = (values - returns) ** 2
@@ -69,16 +61,26 @@ class Losses:
             loss = torch.max(loss, (clipped - returns) ** 2)
         return 0.5 * loss.mean()
 
-    def __call__(self, mb: Batch, adv: Tensor, progress: float) -> tuple[Tensor, dict[str, Tensor]]:
-        """Actor + critic loss of ``mb`` with normalized advantages ``adv`` [N]; ``progress`` in
+    def __call__(self, mb: Samples, adv: Tensor, fraction_done: float) -> tuple[Tensor, dict[str, Tensor]]:
+        """Actor + critic loss of ``mb`` with normalized advantages ``adv`` [N]; ``fraction_done`` in
         [0, 1] is the run's share of total_frames (schedules). The two losses have disjoint
         parameters, so one backward of their sum gives each its gradient; both are also returned
         (detached) in the stats."""
-        mean, std, values = self.forward(mb.obs)
+        mean, std, values = self.networks.outputs(mb.obs)
         pi_loss, stats = self.objective(flat(mean), flat(std**2), flat(mb.actions), mb.log_probs,
-                                        flat(mb.means), flat(mb.variances), adv, progress)
+                                        flat(mb.means), flat(mb.variances), adv, fraction_done)
         v_loss = self.value_loss(values, mb.values, mb.returns)
         critic_loss = self.critic_coef * v_loss
         stats.update(value_loss=v_loss.detach(), actor_loss=pi_loss.detach(),
                      critic_loss=critic_loss.detach())
         return pi_loss + critic_loss, stats
+
+    def of_minibatch(self, samples: Samples, idx: Tensor, fraction_done: float) -> ShardLoss:
+        """The loss of shards of the minibatch ``idx`` [M] (indices into ``samples``): a function of
+        a slice of the M samples, with the advantages normalized over the whole minibatch."""
+        adv = normalized_advantages(samples.advantages[idx])
+
+        def loss_of(s: slice) -> tuple[Tensor, dict[str, Tensor]]:
+            return self(samples.index(idx[s]), adv[s], fraction_done)
+
+        return loss_of

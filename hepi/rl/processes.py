@@ -1,6 +1,6 @@
 """Data parallelism over processes: each minibatch's forward + backward, and each collection step's
 forward, split between the trainer's process and worker processes, for the cores that threads use
-poorly (the trainer's ``processes``).
+poorly (the config's ``processes``; :class:`hepi.rl.executor.ProcessExecutor` drives them).
 
 Thread shards (``hepi.nn.parallel``) serialize on the interpreter's lock wherever Python runs
 between the kernels; at the CPU preset's 128-graph minibatches two shards gave 1.19x on a host that
@@ -8,10 +8,11 @@ gave two processes 1.9x (docs/RESULTS.md). Here every worker is a process of its
 
 - it builds replicas of the policy and critic whose parameters *are* the trainer's (shared memory:
   the optimizer's in-place steps reach them, nothing is copied per step);
-- it gets the iteration's batch once (its tensors move to shared memory), then per minibatch only
-  the minibatch's indices;
-- it computes its shard's loss and backward, writes its gradients into a shared buffer, which the
-  trainer adds to its own, and returns its (detached) statistics;
+- it gets the iteration's samples once (their tensors move to shared memory), then per minibatch
+  only the minibatch's indices;
+- it computes its shard's loss (``Losses.of_minibatch``, as the trainer's process does for its
+  own shard) and backward, writes its gradients into a shared buffer, which the trainer adds to
+  its own, and returns its (detached) statistics;
 - in collection and the trainer's evaluations, it computes the policy and critic of its shard of
   the envs' observation each step (``forward``): the trainer copies the shard into a shared graph,
   the worker writes the mean, std and value into shared outputs (allocated once, again only if the
@@ -35,18 +36,14 @@ from torch import Tensor
 
 from hepi.graph import Graph
 from hepi.nn.parallel import shard_slices, weighted_backward
-from hepi.rl.losses import Losses, make_objective, normalized_advantages
+from hepi.rl.losses import Losses, ShardLoss, make_objective
 from hepi.rl.memory import keep_freed_memory
-from hepi.rl.rollout import Batch
+from hepi.rl.networks import Networks, build_networks
+from hepi.rl.rollout import Samples
 from hepi.spec import TaskSpec
 
-LocalLoss = Callable[[slice], tuple[Tensor, dict[str, Tensor]]]
 LocalForward = Callable[[Graph], tuple[Tensor, Tensor, Tensor]]
 POLL_S = 1.0  # s between checks that the workers are alive while waiting for them
-
-
-def parameters(policy: torch.nn.Module, critic: torch.nn.Module) -> list[torch.nn.Parameter]:
-    return [*policy.parameters(), *critic.parameters()]
 
 
 def flat_views(flat: Tensor, params: list[Tensor]) -> list[Tensor]:
@@ -58,16 +55,15 @@ class UpdateProcesses:
     """``processes - 1`` worker processes that compute the later shards of every minibatch (and of
     every collection step's observation: ``forward``).
 
-    policy, critic: the trainer's modules (their parameters are moved to shared memory); cfg: the
-    run's validated config (model, critic, algo and loss keys); spec: the task's TaskSpec.
+    networks: the trainer's (their parameters are moved to shared memory); cfg: the run's
+    validated config (model, critic, algo and loss keys); spec: the task's TaskSpec.
     """
 
-    def __init__(self, processes: int, policy: torch.nn.Module, critic: torch.nn.Module,
-                 cfg: dict[str, Any], spec: TaskSpec):
+    def __init__(self, processes: int, networks: Networks, cfg: dict[str, Any], spec: TaskSpec):
         if processes < 2:
             raise ValueError(f"processes: UpdateProcesses needs 2 or more, got {processes}")
         self.n, self.spec = processes, spec
-        self.params = parameters(policy, critic)
+        self.params = networks.parameters()
         for p in self.params:
             p.data.share_memory_()
         numel = sum(p.numel() for p in self.params)
@@ -90,19 +86,20 @@ class UpdateProcesses:
         self.outboxes: list[tuple[Tensor, Tensor, Tensor]] = []  # per worker: mean, std, value
         self.inbox_shapes: list[list[torch.Size]] = []  # the inboxes' tensor shapes, per worker
 
-    def set_batch(self, batch: Batch) -> None:
-        """The iteration's batch, for the workers' minibatches (sent once; shared memory)."""
+    def load(self, samples: Samples) -> None:
+        """The iteration's samples, for the workers' minibatches (sent once; shared memory)."""
         for conn in self.commands:
-            conn.send(("batch", batch))
+            conn.send(("samples", samples))
 
-    def __call__(self, idx: Tensor, progress: float, local: LocalLoss) -> tuple[Tensor, dict[str, Tensor]]:
-        """Forward + backward of the minibatch ``idx`` [M] (indices into the batch): shard 0 here
-        by ``local(slice)`` (its mean loss and stats), the others in the workers; gradients summed
+    def backward(self, idx: Tensor, fraction_done: float, loss_of: ShardLoss
+                 ) -> tuple[Tensor, dict[str, Tensor]]:
+        """Forward + backward of the minibatch ``idx`` [M] (indices into the samples): shard 0 here
+        by ``loss_of(slice)`` (its mean loss and stats), the others in the workers; gradients summed
         into the parameters' ``.grad``. -> (loss, stats) of the whole minibatch, detached."""
         shards = shard_slices(len(idx), self.n)
         for conn in self.commands:
-            conn.send(("minibatch", (idx.numpy(), progress)))  # by value: no shared segment per step
-        loss, stats = weighted_backward(local, shards[0], len(idx))
+            conn.send(("minibatch", (idx.numpy(), fraction_done)))  # by value: no shared segment per step
+        loss, stats = weighted_backward(loss_of, shards[0], len(idx))
         for rank, worker_stats in sorted(self._wait(), key=lambda r: r[0]):  # a fixed order of sums
             self._add_grads(self.grads[rank - 1])
             loss = loss + worker_stats.pop("loss")
@@ -174,35 +171,33 @@ class UpdateProcesses:
                             f"{[w.exitcode for w in self.workers]}); processes=1 runs without")
 
     def close(self) -> None:
+        """Stop the workers (again: a no-op)."""
         for conn in self.commands:
             conn.send(("stop", None))
         for w in self.workers:
             w.join(timeout=10)
             if w.is_alive():
                 w.terminate()
-        self.workers = []
+        self.commands, self.workers = [], []
 
 
 def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list[Tensor], grads: Tensor,
             commands: Connection, results: Connection, parent: int) -> None:
     """A worker's loop: build the replicas on the shared parameters, then serve minibatches; it ends
     on "stop" or when the trainer's process ``parent`` is gone (killed: no "stop" comes)."""
-    from hepi.nn import make_critic, make_policy
-
     try:
         torch.set_num_threads(1)
         if cfg["keep_freed_memory"]:  # as the trainer's process: no page faults on fresh temporaries
             keep_freed_memory()
-        policy = make_policy(cfg["model"]["name"], spec, **cfg["model"]["options"])
-        critic = make_critic(spec, **cfg["critic"])
-        own = parameters(policy, critic)
+        networks = build_networks(cfg, spec)
+        own = networks.parameters()
         if [p.shape for p in own] != [p.shape for p in params]:
             raise ValueError("the replicas' parameters do not match the trainer's")
         for p, shared in zip(own, params, strict=True):
             p.data = shared
-        losses = Losses(policy, critic, make_objective(dict(cfg["algo"])), cfg)
+        losses = Losses(networks, make_objective(dict(cfg["algo"])), cfg)
         results.send((rank, "ready", {}))
-        batch = inbox = outbox = None
+        samples = inbox = outbox = None
         while True:
             if not commands.poll(POLL_S):
                 if os.getppid() != parent:
@@ -214,27 +209,24 @@ def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list
                 return
             if kind == "stop":
                 return
-            if kind == "batch":
-                batch = payload
+            if kind == "samples":
+                samples = payload
                 continue
             if kind == "inbox":
                 inbox, outbox = payload
                 continue
             if kind == "forward":
                 with torch.no_grad():
-                    for out, value in zip(outbox, losses.forward(inbox), strict=True):
+                    for out, value in zip(outbox, networks.outputs(inbox), strict=True):
                         out.copy_(value)
                 results.send((rank, "forward", {}))
                 continue
-            idx, progress = payload
+            idx, fraction_done = payload
             idx = torch.from_numpy(idx)
-            adv = normalized_advantages(batch.advantages[idx])  # over the whole minibatch
+            loss_of = losses.of_minibatch(samples, idx, fraction_done)
             for p in own:
                 p.grad = None
-            def shard_loss(s, batch=batch, idx=idx, adv=adv, progress=progress):
-                return losses(batch.index(idx[s]), adv[s], progress)
-
-            loss, stats = weighted_backward(shard_loss, shard_slices(len(idx), n)[rank], len(idx))
+            loss, stats = weighted_backward(loss_of, shard_slices(len(idx), n)[rank], len(idx))
             for p, view in zip(own, flat_views(grads, own), strict=True):
                 if p.grad is None:
                     view.zero_()

@@ -32,8 +32,8 @@ def gae(rewards: Tensor, values: Tensor, dones: Tensor, last_value: Tensor, gamm
 
 
 @dataclass
-class Batch:
-    """One flattened rollout of T * B samples (index i = t * B + b)."""
+class Samples:
+    """A collected rollout of T steps of B envs, flattened to N = T * B samples (index i = t * B + b)."""
 
     obs: Graph
     actions: Tensor       # [N, A, n_vec, dim]
@@ -48,21 +48,22 @@ class Batch:
     def size(self) -> int:
         return self.actions.shape[0]
 
-    def index(self, idx: Tensor) -> Batch:
-        return Batch(self.obs.index(idx), *(getattr(self, k)[idx] for k in (
+    def index(self, idx: Tensor) -> Samples:
+        """The samples ``idx`` [M] (a minibatch)."""
+        return Samples(self.obs.index(idx), *(getattr(self, k)[idx] for k in (
             "actions", "log_probs", "means", "variances", "values", "advantages", "returns")))
 
     def minibatch_indices(self, size: int, generator: torch.Generator):
         """Yield the indices [size] of random disjoint minibatches (the remainder is dropped)."""
         if not 0 < size <= self.size:
-            raise ValueError(f"minibatch_size must be in [1, {self.size}] (frames per batch); got {size}")
+            raise ValueError(f"minibatch_size must be in [1, {self.size}] (frames per iteration); got {size}")
         perm = torch.randperm(self.size, generator=generator)
         for start in range(0, self.size - size + 1, size):
             yield perm[start:start + size]
 
 
 class Rollout:
-    """Collects T steps of B envs, then :meth:`finish` returns a flattened :class:`Batch`."""
+    """Collects T steps of B envs, then :meth:`finish` returns them flattened, as :class:`Samples`."""
 
     def __init__(self) -> None:
         self.steps: list[dict] = []
@@ -74,12 +75,12 @@ class Rollout:
         self.steps.append(dict(obs=obs, action=action, log_prob=log_prob, mean=mean, var=var,
                                value=value, reward=reward, done=done))
 
-    def finish(self, last_value: Tensor, gamma: float, lam: float) -> Batch:
+    def finish(self, last_value: Tensor, gamma: float, lam: float) -> Samples:
         """GAE over the stored steps; last_value [B] is the value of the obs after the last step."""
         col = {k: torch.stack([s[k] for s in self.steps]) for k in self.steps[0] if k != "obs"}
         adv, ret = gae(col["reward"], col["value"], col["done"], last_value, gamma, lam)
         flat = {k: v.reshape(-1, *v.shape[2:]) for k, v in col.items()}
-        batch = Batch(stack_graphs([s["obs"] for s in self.steps]), flat["action"], flat["log_prob"],
-                      flat["mean"], flat["var"], flat["value"], adv.reshape(-1), ret.reshape(-1))
+        samples = Samples(stack_graphs([s["obs"] for s in self.steps]), flat["action"], flat["log_prob"],
+                          flat["mean"], flat["var"], flat["value"], adv.reshape(-1), ret.reshape(-1))
         self.steps = []
-        return batch
+        return samples

@@ -15,7 +15,7 @@ from typing import Any
 from torch import nn
 
 from hepi.rl import checkpoint
-from hepi.rl.episodes import run_episodes
+from hepi.rl.episodes import Actor, run_episodes
 from hepi.rl.normalize import VecNormalizer
 
 
@@ -64,14 +64,15 @@ class Finalists:
 def rescore(candidates: list[tuple[dict[str, Any], dict[str, Any]]], task, policy: nn.Module,
             normalizer: VecNormalizer, device: str = "cpu") -> tuple[int, list[dict[str, Any]]]:
     """Score each (record, state) of ``candidates`` on ``task``'s scenes (one mean-action episode
-    per env; ``policy`` and ``normalizer`` are overwritten with each state's). Returns the index of
-    the best (success rate, then return) and one row per candidate: its record without the file
-    name, and ``final_success_rate``, ``final_return_mean``."""
+    per env; ``policy``, put in eval mode, and ``normalizer`` are overwritten with each state's).
+    Returns the index of the best (success rate, then return) and one row per candidate: its record
+    without the file name, and ``final_success_rate``, ``final_return_mean``."""
+    actor = Actor.of_policy(policy.eval(), normalizer, device)
     results = []
     for _, state in candidates:  # a handful of checkpoints, each a batched evaluation
         policy.load_state_dict(state["policy"])
         normalizer.load_state_dict(state["normalizer"])
-        results.append(run_episodes(task, policy, normalizer, device))
+        results.append(run_episodes(task, actor))
     rows = [{**{k: v for k, v in rec.items() if k != "file"}, "final_success_rate": res["success_rate"],
              "final_return_mean": res["return_mean"]}
             for (rec, _), res in zip(candidates, results, strict=True)]

@@ -1,6 +1,7 @@
-"""The on-policy trainer: collect with the current policy, GAE, epochs of minibatch updates of a
-PPO or TRPL policy objective and a clipped value loss, periodic evaluation on fixed scenes,
-checkpoints that resume exactly, JSONL + TensorBoard logs and a progress bar.
+"""The runner of on-policy training: iterations of the learner's collection and update
+(:mod:`hepi.rl.learner`) until the frame or wall-clock budget is spent, periodic evaluation on
+fixed scenes and the choice of best.pt, checkpoints that resume exactly, SIGTERM as Ctrl-C,
+JSONL + TensorBoard logs and a progress bar.
 
 The configuration is a dict (from Hydra, see ``configs/``, or partial from Python) with the keys
 of :class:`hepi.rl.config.TrainConfig`, which fills in and checks the rest. A run lives in one
@@ -31,44 +32,22 @@ from typing import Any
 
 import torch
 from omegaconf import OmegaConf
-from torch import Tensor
 
 import hepi
-from hepi.graph import Graph
-from hepi.nn import make_critic, make_policy
-from hepi.nn.parallel import ShardedBackward
 from hepi.rl import checkpoint
 from hepi.rl.config import validated
 from hepi.rl.device import torch_device
 from hepi.rl.episodes import run_episodes
 from hepi.rl.files import atomic_write
-from hepi.rl.gaussian import flat, log_prob
+from hepi.rl.learner import Learner, TrainingDiverged
 from hepi.rl.logger import Logger
-from hepi.rl.losses import Losses, make_objective, normalized_advantages
 from hepi.rl.memory import keep_freed_memory
+from hepi.rl.networks import build_networks
 from hepi.rl.normalize import VecNormalizer
-from hepi.rl.processes import UpdateProcesses
-from hepi.rl.rollout import Batch, Rollout
+from hepi.rl.rollout import Samples
 from hepi.rl.selection import Finalists, record, rescore, score
 
-
-def _update_processes(cfg: dict[str, Any], policy, critic, spec,
-                      device: torch.device) -> UpdateProcesses | None:
-    """The run's update processes (``processes`` > 1), or None; a setting they cannot serve is named."""
-    n = cfg["processes"]
-    if n == 1:
-        return None
-    if device.type != "cpu":
-        raise ValueError(f"processes={n} splits updates over CPU processes; device={cfg['device']} "
-                         "runs them on the accelerator: use processes=1 there")
-    if cfg["shards"] > 1:
-        raise ValueError(f"processes={n} and shards={cfg['shards']}: choose one way to split the "
-                         "minibatches (processes for the CPU's cores)")
-    return UpdateProcesses(n, policy, critic, cfg, spec)
-
-
-class TrainingDiverged(RuntimeError):
-    """A loss became NaN or infinite."""
+__all__ = ["Terminated", "Trainer", "TrainingDiverged", "how_stopped"]
 
 
 class Terminated(KeyboardInterrupt):
@@ -103,34 +82,17 @@ def _sigterm_interrupts() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _check_sizes(cfg: dict[str, Any], horizon: int) -> None:
-    """The bounds between keys and the task (each key's own: hepi.rl.config)."""
-    if cfg["rollout_steps"] % horizon:
-        raise ValueError(f"rollout_steps must be a multiple of the task's horizon {horizon}; "
-                         f"got {cfg['rollout_steps']}")
-    frames = cfg["num_envs"] * cfg["rollout_steps"]
-    smallest = max(2, cfg["processes"])
-    if cfg["minibatch_size"] < smallest:
-        raise ValueError(f"minibatch_size must be >= {smallest} (advantages are normalized over a "
-                         f"minibatch; each of the {cfg['processes']} process(es) takes a shard of it); "
-                         f"got {cfg['minibatch_size']}")
-    if cfg["minibatch_size"] > frames:
-        raise ValueError(f"minibatch_size must be <= num_envs * rollout_steps = {frames}; "
-                         f"got {cfg['minibatch_size']}")
-
-
 class Trainer:
     """Train ``cfg["model"]`` with ``cfg["algo"]`` on ``cfg["task"]``; see the module docstring."""
 
     def __init__(self, cfg: dict[str, Any], run_dir: str | Path | None = None, progress: bool = True):
         self.cfg = cfg = validated(cfg)  # a copy, every key present (hepi.rl.config)
         self.run_dir = Path(run_dir) if run_dir is not None else None
-        self.show_progress = progress
+        self.show_progress = progress  # a progress bar on stdout
         if cfg["threads"]:
             torch.set_num_threads(int(cfg["threads"]))
         if cfg["keep_freed_memory"]:
             keep_freed_memory()
-        self.shards = ShardedBackward(cfg["shards"])
         torch.manual_seed(cfg["seed"])
         self.device = torch_device(cfg["device"])
         self.physics = {"backend": cfg["backend"], "warp_device": cfg["warp_device"]}
@@ -138,18 +100,11 @@ class Trainer:
         self.task = hepi.make(cfg["task"]["id"], cfg["num_envs"], seed=cfg["seed"], **self.physics,
                               **task_opts)
         self.spec = self.task.spec
-        _check_sizes(cfg, self.spec.horizon)
-        self.policy = make_policy(cfg["model"]["name"], self.spec, **cfg["model"]["options"])
-        self.critic = make_critic(self.spec, **cfg["critic"])
-        self.policy.to(self.device)
-        self.critic.to(self.device)
+        networks = build_networks(cfg, self.spec).to(self.device)
+        self.policy, self.critic = networks.policy, networks.critic
         self.normalizer = VecNormalizer.for_spec(self.spec, floor=cfg["normalizer"]["floor"])
-        self.losses = Losses(self.policy, self.critic, make_objective(dict(cfg["algo"])), cfg)
-        self.processes = _update_processes(cfg, self.policy, self.critic, self.spec, self.device)
-        adam = dict(eps=cfg["adam_eps"])
-        self.opt_actor = torch.optim.Adam(self.policy.parameters(), lr=cfg["lr_actor"], **adam)
-        self.opt_critic = torch.optim.Adam(self.critic.parameters(), lr=cfg["lr_critic"], **adam)
         self.generator = torch.Generator().manual_seed(cfg["seed"])
+        self.learner = Learner(cfg, self.task, networks, self.normalizer, self.device, self.generator)
         self.iteration, self.frames, self.elapsed, self.wall = 0, 0, 0.0, 0.0
         self.invocation_wall = 0.0  # s of training + evaluation in this invocation (the max_minutes budget)
         # s charged to max_minutes before this invocation: 0 for `resume=` (each invocation has its
@@ -158,123 +113,31 @@ class Trainer:
         self.best_success, self.best_return = -math.inf, -math.inf
         self.finalists = Finalists(cfg["eval"]["finalists"])
         self._eval_task = None
-        self.obs: Graph = self.task.reset()
         self._snapshot: dict | None = None
 
-    # ------------------------------------------------------------------ collection
-    @torch.no_grad()
-    def collect(self) -> tuple[Batch, dict[str, float]]:
-        """``rollout_steps`` steps of every env with actions sampled from the current policy."""
-        cfg, task = self.cfg, self.task
-        roll = Rollout()
-        ep_return = torch.zeros(task.num_envs, dtype=torch.float64)
-        term_sums: dict[str, torch.Tensor] = {}
-        done_returns, successes, term_means, instabilities = [], [], {}, 0
-        noise = cfg["normalizer"]["noise_std"]
-        obs = self.obs
-        for _ in range(cfg["rollout_steps"]):
-            self.normalizer.update(obs)
-            nobs = self.normalizer(obs, noise_std=noise, generator=self.generator).to(self.device)
-            mean, std, value = self.act(nobs)
-            eps = torch.randn(mean.shape, generator=self.generator).to(self.device)
-            action = mean + std * eps
-            var = std**2
-            obs, reward, terminated, truncated, info = task.step(action.float().cpu())
-            # the time limit (truncated) is treated as terminal: GAE does not bootstrap it
-            # (docs/EXTENDING.md, "The time limit"); the results of docs/RESULTS.md were measured so
-            done = terminated | truncated
-            logp = log_prob(flat(mean), flat(var), flat(action))
-            scaled = (reward * cfg["reward_scale"]).to(self.device)
-            roll.add(nobs, action, logp, mean, var, value, scaled, done.to(self.device))
-            instabilities += info["instabilities"]
-            ep_return += reward.double()
-            for k, v in info["reward_terms"].items():
-                term_sums[k] = term_sums.get(k, torch.zeros_like(ep_return)) + v.double()
-            if bool(done.any()):
-                done_returns.append(ep_return[done].clone())
-                successes.append(info["success"][done].double())
-                for k, v in term_sums.items():
-                    term_means.setdefault(k, []).append(v[done] * task.dt)
-                    v[done] = 0.0
-                ep_return[done] = 0.0
-        self.obs = obs
-        with self.losses.autocast():
-            last_value = self.critic(self.normalizer(obs).to(self.device)).float()
-        batch = roll.finish(last_value, cfg["gamma"], cfg["lam"])
-        batch.obs = batch.obs.to(self.device)
-        stats = {"train/instabilities": float(instabilities)}
-        if done_returns:
-            rets = torch.cat(done_returns)
-            stats.update({"train/return_mean": rets.mean().item(),
-                          "train/return_std": rets.std(unbiased=False).item(),  # as evaluation's
-                          "train/success_rate": torch.cat(successes).mean().item()})
-            stats.update({f"train/term/{k}": torch.cat(v).mean().item() for k, v in term_means.items()})
-        return batch, stats
+    # ------------------------------------------------------------------ an iteration's steps
+    def collect(self) -> tuple[Samples, dict[str, float]]:
+        """The learner's collection: the samples of ``rollout_steps`` steps of every env, train/ scalars."""
+        return self.learner.collect()
 
-    def act(self, obs: Graph) -> tuple[Tensor, Tensor, Tensor]:
-        """Policy mean, std [B, *action_shape] and value [B] of normalized observations, over the
-        update processes' shards when there are any (the same numbers to float32 round-off)."""
-        if self.processes is None:
-            return self.losses.forward(obs)
-        return self.processes.forward(obs, self.losses.forward)
+    def update(self, samples: Samples) -> dict[str, float]:
+        """The learner's update on ``samples`` at this point of the run; its loss/ scalars."""
+        fraction_done = min(self.frames / self.cfg["total_frames"], 1.0)
+        return self.learner.update(samples, fraction_done, self.iteration + 1)
 
-    # ------------------------------------------------------------------ update
-    def update(self, batch: Batch) -> dict[str, float]:
-        """Epochs of minibatch updates; returns the mean of every loss statistic."""
-        cfg = self.cfg
-        progress = min(self.frames / cfg["total_frames"], 1.0)
-        if cfg["lr_anneal"]:
-            for opt, lr in ((self.opt_actor, cfg["lr_actor"]), (self.opt_critic, cfg["lr_critic"])):
-                for group in opt.param_groups:
-                    group["lr"] = lr * (1.0 - progress)
-        sums: dict[str, float] = {}
-        count = 0
-        if self.processes is not None:
-            self.processes.set_batch(batch)
-        for _ in range(cfg["epochs"]):
-            for idx in batch.minibatch_indices(cfg["minibatch_size"], self.generator):
-                adv = normalized_advantages(batch.advantages[idx])
-                self.opt_actor.zero_grad(set_to_none=True)
-                self.opt_critic.zero_grad(set_to_none=True)
-                # forward + backward of the actor and critic losses of shards of the minibatch (each
-                # indexed from the batch once): on worker threads, or over the update processes
-                def local(s, idx=idx, adv=adv):
-                    return self.losses(batch.index(idx[s]), adv[s], progress)
-
-                if self.processes is not None:
-                    _, stats = self.processes(idx, progress, local)
-                else:
-                    _, stats = self.shards(local, len(idx))
-                pi_loss, critic_loss = stats.pop("actor_loss"), stats.pop("critic_loss")
-                if not (torch.isfinite(pi_loss) and torch.isfinite(critic_loss)):
-                    raise TrainingDiverged(f"non-finite loss at iteration {self.iteration + 1}: "
-                                           f"policy {pi_loss.item()}, critic {critic_loss.item()}")
-                stats["actor_grad_norm"] = self._step(self.opt_actor, self.policy)
-                stats["critic_grad_norm"] = self._step(self.opt_critic, self.critic)
-                for k, v in stats.items():
-                    sums[k] = sums.get(k, 0.0) + float(v)
-                count += 1
-        return {f"loss/{k}": v / count for k, v in sums.items()}
-
-    def _step(self, opt: torch.optim.Optimizer, module: torch.nn.Module) -> torch.Tensor:
-        """Clip the module's gradient (if configured), step; -> its norm before clipping."""
-        max_norm = self.cfg["max_grad_norm"]
-        norm = torch.nn.utils.clip_grad_norm_(module.parameters(), max_norm if max_norm else math.inf)
-        opt.step()
-        return norm.detach()
-
-    # ------------------------------------------------------------------ evaluation
     def evaluate(self) -> dict[str, float]:
-        """Mean-action episodes on the fixed evaluation scenes (cfg["eval"]: num_envs, seed); with
-        update processes each step's forward is split over them (``act``; its value goes unused),
-        else the policy alone computes the mean."""
+        """Mean-action episodes on the fixed evaluation scenes (cfg["eval"]: num_envs, seed), the
+        policy in eval mode, acting as the learner's actor does (over its update processes, if any)."""
         if self._eval_task is None:
             ev, task = self.cfg["eval"], self.cfg["task"]
             self._eval_task = hepi.make(task["id"], ev["num_envs"], seed=ev["seed"], **self.physics,
                                         **task["options"])
-        split = None if self.processes is None else (lambda graph: self.act(graph)[0])
-        return run_episodes(self._eval_task, self.policy, self.normalizer, str(self.device),
-                            mean_action=split)
+        was_training = self.policy.training
+        self.policy.eval()
+        try:
+            return run_episodes(self._eval_task, self.learner.actor)
+        finally:
+            self.policy.train(was_training)
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
@@ -284,8 +147,8 @@ class Trainer:
             "policy": self.policy.state_dict(),
             "critic": self.critic.state_dict(),
             "normalizer": self.normalizer.state_dict(),
-            "opt_actor": self.opt_actor.state_dict(),
-            "opt_critic": self.opt_critic.state_dict(),
+            "opt_actor": self.learner.opt_actor.state_dict(),
+            "opt_critic": self.learner.opt_critic.state_dict(),
             "counters": {"iteration": self.iteration, "frames": self.frames, "elapsed": self.elapsed,
                          "wall": self.wall, "best_return": self.best_return,
                          "best_success": self.best_success, "finalists": self.finalists.records},
@@ -299,8 +162,8 @@ class Trainer:
         self.policy.load_state_dict(state["policy"])
         self.critic.load_state_dict(state["critic"])
         self.normalizer.load_state_dict(state["normalizer"])
-        self.opt_actor.load_state_dict(state["opt_actor"])
-        self.opt_critic.load_state_dict(state["opt_critic"])
+        self.learner.opt_actor.load_state_dict(state["opt_actor"])
+        self.learner.opt_critic.load_state_dict(state["opt_critic"])
         c = state["counters"]
         self.iteration, self.frames = c["iteration"], c["frames"]
         self.elapsed, self.wall = c["elapsed"], c["wall"]
@@ -309,7 +172,7 @@ class Trainer:
         self.finalists.records = list(c.get("finalists", []))  # checkpoints before finalists: none
         checkpoint.set_global_rng_state(state["rng"]["global"])
         self.generator.set_state(state["rng"]["sampler"])
-        self.obs = self.task.set_state(checkpoint.to_arrays(state["task"]))  # the scenes in progress
+        self.learner.obs = self.task.set_state(checkpoint.to_arrays(state["task"]))  # the scenes in progress
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, run_dir: str | Path | None = None,
@@ -323,10 +186,7 @@ class Trainer:
 
     def close(self) -> None:
         """Stop the update's worker threads and processes (the trainer cannot update afterwards)."""
-        self.shards.close()
-        if self.processes is not None:
-            self.processes.close()
-            self.processes = None
+        self.learner.close()
 
     def save(self, name: str, state: dict[str, Any] | None = None) -> None:
         checkpoint.save(self.run_dir / f"{name}.pt", state or self.state_dict())
@@ -441,15 +301,15 @@ class Trainer:
 
     def _iteration(self) -> dict[str, float]:
         start = time.perf_counter()
-        batch, scalars = self.collect()
+        samples, scalars = self.collect()
         t_collect = time.perf_counter() - start
-        scalars.update(self.update(batch))
+        scalars.update(self.update(samples))
         self.iteration += 1
-        self.frames += batch.size
+        self.frames += samples.size
         dt = time.perf_counter() - start
         self.elapsed += dt
         scalars.update({"iteration": self.iteration, "time/train_s": self.elapsed,
-                        "time/fps": batch.size / dt, "time/collect_fraction": t_collect / dt})
+                        "time/fps": samples.size / dt, "time/collect_fraction": t_collect / dt})
         every = self.cfg["eval"]["every"]
         last = self._finished(time.perf_counter() - start)
         if last or (every and self.iteration % every == 0):  # every = 0: only at the end

@@ -26,9 +26,9 @@ class TRPLObjective:
         project(kind, one, one, one, one, mean_bound, cov_bound)
 
     def __call__(self, mean: Tensor, var: Tensor, action: Tensor, old_log_prob: Tensor,
-                 old_mean: Tensor, old_var: Tensor, adv: Tensor, progress: float
+                 old_mean: Tensor, old_var: Tensor, adv: Tensor, fraction_done: float
                  ) -> tuple[Tensor, dict[str, Tensor]]:
-        """Same signature as :class:`hepi.rl.ppo.PPOObjective`; ``progress`` is unused."""
+        """Same signature as :class:`hepi.rl.ppo.PPOObjective`; ``fraction_done`` is unused."""
         proj_mean, proj_var = project(self.kind, mean, var, old_mean, old_var,
                                       self.mean_bound, self.cov_bound)
         ratio = (log_prob(proj_mean, proj_var, action) - old_log_prob).exp()
