@@ -83,7 +83,13 @@ def _sigterm_interrupts() -> Iterator[None]:
 
 
 class Trainer:
-    """Train ``cfg["model"]`` with ``cfg["algo"]`` on ``cfg["task"]``; see the module docstring."""
+    """Train ``cfg["model"]`` with ``cfg["algo"]`` on ``cfg["task"]``; see the module docstring.
+
+    run_dir: the run's directory (None: a trainer that collects, updates and evaluates, but cannot
+    :meth:`train`); progress: show a progress bar while training. The learner (``learner``: its
+    optimizers, executor and the observation it collects from next) shares the trainer's policy,
+    critic, normalizer and ``generator`` (the observation and action noise, the minibatches).
+    """
 
     def __init__(self, cfg: dict[str, Any], run_dir: str | Path | None = None, progress: bool = True):
         self.cfg = cfg = validated(cfg)  # a copy, every key present (hepi.rl.config)
