@@ -32,8 +32,9 @@ def main() -> None:
     parser.add_argument("run", type=Path)
     parser.add_argument("--num-envs", type=int, default=200)
     parser.add_argument("--seed", type=int, default=EvalConfig.seed, help="evaluation scenes' seed")
-    parser.add_argument("--option", action="append", default=[],
-                        help="task option KEY=VALUE (e.g. hole_set=test)")
+    parser.add_argument(
+        "--option", action="append", default=[], help="task option KEY=VALUE (e.g. hole_set=test)"
+    )
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     run = open_run("cloth_success_parts", args.run, "best")  # the run's threads applied
@@ -59,15 +60,28 @@ def main() -> None:
     episodes = run_episodes(task, run.act)
     near, aligned = last["distance"] < SUCCESS_DIST, last["alignment"] > SUCCESS_ALIGN
     name = args.run.resolve().name  # the run's name, not this machine's path
-    result = {"run": name, "checkpoint": f"{name}/{run.path.name}", "options": args.option,
-              "num_episodes": args.num_envs, "success_rate": episodes["success_rate"],
-              "success_dist": SUCCESS_DIST, "success_align": SUCCESS_ALIGN,
-              "near": float(near.mean()), "aligned": float(aligned.mean()),
-              "both": float((near & aligned).mean()),
-              **{f"{k}_percentiles": dict(zip(PERCENTILES, np.percentile(last[k], PERCENTILES).tolist(),
-                                                  strict=True)) for k in ("distance", "alignment")}}
-    print(f"success {result['success_rate']:.3f}: distance < {SUCCESS_DIST} m in {result['near']:.3f}, "
-          f"alignment > {SUCCESS_ALIGN} in {result['aligned']:.3f}, both {result['both']:.3f}")
+    result = {
+        "run": name,
+        "checkpoint": f"{name}/{run.path.name}",
+        "options": args.option,
+        "num_episodes": args.num_envs,
+        "success_rate": episodes["success_rate"],
+        "success_dist": SUCCESS_DIST,
+        "success_align": SUCCESS_ALIGN,
+        "near": float(near.mean()),
+        "aligned": float(aligned.mean()),
+        "both": float((near & aligned).mean()),
+        **{
+            f"{k}_percentiles": dict(
+                zip(PERCENTILES, np.percentile(last[k], PERCENTILES).tolist(), strict=True)
+            )
+            for k in ("distance", "alignment")
+        },
+    }
+    print(
+        f"success {result['success_rate']:.3f}: distance < {SUCCESS_DIST} m in {result['near']:.3f}, "
+        f"alignment > {SUCCESS_ALIGN} in {result['aligned']:.3f}, both {result['both']:.3f}"
+    )
     out = args.out or args.run / "success-parts.json"
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"wrote {out}")

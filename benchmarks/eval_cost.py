@@ -51,22 +51,32 @@ def measure(task_id: str, resolution: str, scenes: int, noise: dict[str, float] 
     generator = torch.Generator().manual_seed(0)
 
     def transform(obs):
-        return obs if noise is None else add_observation_noise(obs, task.spec, noise["pos"], noise["vel"],
-                                                                 generator)
+        return (
+            obs
+            if noise is None
+            else add_observation_noise(obs, task.spec, noise["pos"], noise["vel"], generator)
+        )
 
     start = time.perf_counter()
     run_episodes(task, Actor.of_policy(policy, normalizer), transform=transform)
     seconds = time.perf_counter() - start
-    return {"resolution": resolution, "noise": noise, "obj_nodes": task.spec.num_obj, "scenes": scenes,
-            "seconds": seconds, "ms_per_step": 1e3 * seconds / task.spec.horizon,
-            "policy_fraction": policy.seconds / seconds}
+    return {
+        "resolution": resolution,
+        "noise": noise,
+        "obj_nodes": task.spec.num_obj,
+        "scenes": scenes,
+        "seconds": seconds,
+        "ms_per_step": 1e3 * seconds / task.spec.horizon,
+        "policy_fraction": policy.seconds / seconds,
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="rigid-pushing")
-    parser.add_argument("--scenes", type=int, default=50,
-                        help="evaluation scenes (the preset's eval.num_envs)")
+    parser.add_argument(
+        "--scenes", type=int, default=50, help="evaluation scenes (the preset's eval.num_envs)"
+    )
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
@@ -75,9 +85,12 @@ def main() -> None:
     rows = []
     for res in ("low", "high"):
         rows.append(r := measure(args.task, res, args.scenes, {"pos": 0.01, "vel": 0.05}))
-        print(f"{r['resolution']:4s} ({r['obj_nodes']} nodes) noise {r['noise']}: {r['seconds']:.1f} s per "
-              f"evaluation of {r['scenes']} scenes ({r['ms_per_step']:.0f} ms per step, policy "
-              f"{r['policy_fraction']:.0%})", flush=True)
+        print(
+            f"{r['resolution']:4s} ({r['obj_nodes']} nodes) noise {r['noise']}: {r['seconds']:.1f} s per "
+            f"evaluation of {r['scenes']} scenes ({r['ms_per_step']:.0f} ms per step, policy "
+            f"{r['policy_fraction']:.0%})",
+            flush=True,
+        )
     out = args.out or OUT_DIR / f"eval_cost-{args.task}.json"
     out.write_text(json.dumps({"task": args.task, "threads": args.threads, "rows": rows}, indent=2) + "\n")
     print(f"wrote {out}")

@@ -91,8 +91,10 @@ def rope_mobility(num_envs: int, seed: int) -> dict[str, dict[str, float]]:
 def _displacement(d: np.ndarray) -> dict[str, float]:
     """d [B, N, 2] -> the mean over scenes of the mid vertex's and the RMS over vertices' distance."""
     norm = np.linalg.norm(d, axis=-1)
-    return {"mid_m": float(norm[:, norm.shape[1] // 2].mean()),
-            "rms_m": float(np.sqrt((norm**2).mean(axis=1)).mean())}
+    return {
+        "mid_m": float(norm[:, norm.shape[1] // 2].mean()),
+        "rms_m": float(np.sqrt((norm**2).mean(axis=1)).mean()),
+    }
 
 
 def main() -> None:
@@ -108,12 +110,17 @@ def main() -> None:
     for name, policy in (("zero", ConstantPolicy(task.spec)), ("random", UniformPolicy(task.spec))):
         result[name] = run_episodes(task, Actor.of_policy(policy, normalizer))
         r = result[name]
-        print(f"{name:7s} success {r['success_rate']:.3f}  return {r['return_mean']:.2f}  " + "  ".join(
-            f"{k} {v:.4g}" for k, v in r.items() if k.startswith(("term/", "final/"))), flush=True)
+        print(
+            f"{name:7s} success {r['success_rate']:.3f}  return {r['return_mean']:.2f}  "
+            + "  ".join(f"{k} {v:.4g}" for k, v in r.items() if k.startswith(("term/", "final/"))),
+            flush=True,
+        )
     if args.task == "rope-shaping":
         result["chord"] = chord_reference()
-        print(f"chord   final shape {result['chord']['final_shape']:.4g}  final RMS "
-              f"{result['chord']['final_rms']:.3f} m (success below {rope_shaping.SUCCESS_RMS} m)")
+        print(
+            f"chord   final shape {result['chord']['final_shape']:.4g}  final RMS "
+            f"{result['chord']['final_rms']:.3f} m (success below {rope_shaping.SUCCESS_RMS} m)"
+        )
         result["mobility"] = rope_mobility(args.num_envs, args.seed)
         for name, d in result["mobility"].items():
             print(f"{name:7s} vertex displacement: mid-point {d['mid_m']:.2f} m, RMS {d['rms_m']:.2f} m")

@@ -51,10 +51,25 @@ class PointReaching(BatchedTask):
     @classmethod
     def make_spec(cls, **options) -> TaskSpec:
         cls.resolve_options(**options)  # the spec may depend on the options; here it does not
-        return TaskSpec(name=cls.NAME, dim=2, grid="circle", action_shape=(1, 1, 2), num_obj=1, num_act=1,
-                        num_critic=1, obj_vec=("pos", "d_target"), obj_scalar=TYPE, act_vec=("pos", "vel"),
-                        act_scalar=TYPE, critic_vec=("pos", "vel"), critic_scalar=TYPE, obj_edges="complete",
-                        horizon=cls.HORIZON, dt=cls.env_dt(), length_scale=cls.LENGTH_SCALE)
+        return TaskSpec(
+            name=cls.NAME,
+            dim=2,
+            grid="circle",
+            action_shape=(1, 1, 2),
+            num_obj=1,
+            num_act=1,
+            num_critic=1,
+            obj_vec=("pos", "d_target"),
+            obj_scalar=TYPE,
+            act_vec=("pos", "vel"),
+            act_scalar=TYPE,
+            critic_vec=("pos", "vel"),
+            critic_scalar=TYPE,
+            obj_edges="complete",
+            horizon=cls.HORIZON,
+            dt=cls.env_dt(),
+            length_scale=cls.LENGTH_SCALE,
+        )
 
     def build_models(self) -> list[mujoco.MjModel]:
         xml = f"""<mujoco><option timestep="{self.PHYSICS_DT}" integrator="implicitfast" gravity="0 0 0"/>
@@ -157,9 +172,18 @@ def test_the_model_serves_the_task_and_every_policy_reads_it(registered):
 
 
 def test_train_then_evaluate_from_the_checkpoint(registered, tmp_path):
-    overrides = ["preset=cpu", "task.id=point-reaching", "num_envs=4", "rollout_steps=20", "epochs=1",
-                 "minibatch_size=40", "total_frames=80", "eval.num_envs=4", "eval.every=0",
-                 "tensorboard=false"]
+    overrides = [
+        "preset=cpu",
+        "task.id=point-reaching",
+        "num_envs=4",
+        "rollout_steps=20",
+        "epochs=1",
+        "minibatch_size=40",
+        "total_frames=80",
+        "eval.num_envs=4",
+        "eval.every=0",
+        "tensorboard=false",
+    ]
     with initialize_config_dir(config_dir=str(train_cli.CONFIG_DIR), version_base="1.3"):
         cfg = OmegaConf.to_container(compose("config", overrides=overrides), resolve=True)
     cfg["model"] = {"name": "linear", "options": {}}  # what configs/model/linear.yaml would hold

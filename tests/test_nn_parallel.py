@@ -20,8 +20,13 @@ def test_sharded_gradient_equals_the_whole_batch_gradient(workers):
     spec = SPECS["rigid-sliding"]
     policy = make_policy("hepi", spec, ori_dim=8, hidden=16).double()
     graph = random_graph(spec, 7, seed=1)
-    graph = type(graph)(*(type(n)(n.pos.double(), n.vec.double(), n.scalar.double(), n.mask)
-                          for n in (graph.obj, graph.act, graph.critic)), dict(graph.edges))
+    graph = type(graph)(
+        *(
+            type(n)(n.pos.double(), n.vec.double(), n.scalar.double(), n.mask)
+            for n in (graph.obj, graph.act, graph.critic)
+        ),
+        dict(graph.edges),
+    )
     loss, stats = _loss(policy, graph)
     loss.backward()
     expected = [p.grad.clone() for p in policy.parameters()]

@@ -63,11 +63,15 @@ def test_episode_stats_count_each_ended_episode_once():
         ([7.0, 2.0], [2.0, 2.0], [True, True], [False, True]),
     ]
     for reward, term, ended, success in steps:
-        stats.add(torch.tensor(reward), {"goal": torch.tensor(term)}, torch.tensor(ended),
-                  torch.tensor(success))
+        stats.add(
+            torch.tensor(reward), {"goal": torch.tensor(term)}, torch.tensor(ended), torch.tensor(success)
+        )
     returns = torch.tensor([4.0, 12.0, 8.0], dtype=torch.float64)
     got = stats.summary()
-    assert got == {"return_mean": pytest.approx(returns.mean().item()),
-                   "return_std": pytest.approx(returns.std(unbiased=False).item()),
-                   "success_rate": pytest.approx(2 / 3), "num_episodes": 3,
-                   "term/goal": pytest.approx((2.0 + 4.0 + 6.0) / 3 * 0.5)}
+    assert got == {
+        "return_mean": pytest.approx(returns.mean().item()),
+        "return_std": pytest.approx(returns.std(unbiased=False).item()),
+        "success_rate": pytest.approx(2 / 3),
+        "num_episodes": 3,
+        "term/goal": pytest.approx((2.0 + 4.0 + 6.0) / 3 * 0.5),
+    }

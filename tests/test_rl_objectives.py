@@ -26,8 +26,16 @@ def _train(objective, iterations=25, steps=10, seed=0):
             adv = (reward - reward.mean()) / reward.std()
             old_logp = log_prob(old_mean, old_var, actions)
         for _ in range(steps):
-            loss, stats = objective(mean_p.expand(N, D), (2 * log_std).exp().expand(N, D), actions,
-                                    old_logp, old_mean, old_var, adv, it / iterations)
+            loss, stats = objective(
+                mean_p.expand(N, D),
+                (2 * log_std).exp().expand(N, D),
+                actions,
+                old_logp,
+                old_mean,
+                old_var,
+                adv,
+                it / iterations,
+            )
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -35,8 +43,11 @@ def _train(objective, iterations=25, steps=10, seed=0):
     return mean_p.detach(), log_std.detach(), kls
 
 
-@pytest.mark.parametrize("objective", [PPOObjective(clip_eps=0.2),
-                                       TRPLObjective(mean_bound=0.05, cov_bound=0.01)], ids=["ppo", "trpl"])
+@pytest.mark.parametrize(
+    "objective",
+    [PPOObjective(clip_eps=0.2), TRPLObjective(mean_bound=0.05, cov_bound=0.01)],
+    ids=["ppo", "trpl"],
+)
 def test_objective_solves_gaussian_bandit(objective):
     mean, log_std, _ = _train(objective)
     start_err = TARGET.norm().item()
@@ -53,8 +64,16 @@ def test_trpl_projected_policy_respects_bounds_and_losses():
     mean = torch.full((1, D), 2.0, dtype=torch.float64, requires_grad=True)
     var = torch.full((1, D), 0.2, dtype=torch.float64, requires_grad=True)
     action = torch.zeros(1, D, dtype=torch.float64)
-    loss, stats = obj(mean, var, action, log_prob(old_mean, old_var, action), old_mean, old_var,
-                      torch.ones(1, dtype=torch.float64), 0.0)
+    loss, stats = obj(
+        mean,
+        var,
+        action,
+        log_prob(old_mean, old_var, action),
+        old_mean,
+        old_var,
+        torch.ones(1, dtype=torch.float64),
+        0.0,
+    )
     assert stats["mean_projected_fraction"] == 1 and stats["cov_projected_fraction"] == 1
     assert stats["kl_projected"].item() == pytest.approx(0.06, rel=1e-6)
     assert stats["trust_region_loss"] > 0

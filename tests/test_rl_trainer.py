@@ -23,9 +23,20 @@ from hepi.rl.logger import read_log
 from hepi.rl.memory import keep_freed_memory
 from hepi.rl.trainer import Trainer, TrainingDiverged
 
-TINY = ["preset=cpu", "num_envs=3", "rollout_steps=100", "epochs=1", "minibatch_size=150",
-        "model.options.ori_dim=4", "model.options.hidden=8", "critic.hidden=16", "eval.every=2",
-        "eval.num_envs=2", "tensorboard=false", "total_frames=600"]
+TINY = [
+    "preset=cpu",
+    "num_envs=3",
+    "rollout_steps=100",
+    "epochs=1",
+    "minibatch_size=150",
+    "model.options.ori_dim=4",
+    "model.options.hidden=8",
+    "critic.hidden=16",
+    "eval.every=2",
+    "eval.num_envs=2",
+    "tensorboard=false",
+    "total_frames=600",
+]
 
 
 def _cfg(*overrides):
@@ -82,8 +93,10 @@ def test_interrupted_and_resumed_run_matches_uninterrupted(full_run, tmp_path):
         assert [r.get(key) for r in log_full] == [r.get(key) for r in log_resumed]
     # the run learned something: parameters moved from their initialization
     fresh = Trainer(_cfg(), progress=False)
-    moved = [not torch.equal(a, b) for a, b in zip(fresh.policy.state_dict().values(),
-                                                   full.policy.state_dict().values(), strict=True)]
+    moved = [
+        not torch.equal(a, b)
+        for a, b in zip(fresh.policy.state_dict().values(), full.policy.state_dict().values(), strict=True)
+    ]
     assert any(moved)
 
 
@@ -214,9 +227,11 @@ def test_collection_forward_over_two_processes_matches_one_process():
 
 def test_an_update_process_ends_when_its_trainer_is_killed():
     """SIGKILL gives the worker no "stop": it notices its parent is gone and exits by itself."""
-    code = ("import time\nfrom hepi.rl.train_cli import compose_config\nfrom hepi.rl.trainer import Trainer\n"
-            f"t = Trainer(compose_config({[*TINY, 'processes=2']!r}), run_dir=None, progress=False)\n"
-            "print(t.learner.executor.processes.workers[0].pid, flush=True)\ntime.sleep(120)\n")
+    code = (
+        "import time\nfrom hepi.rl.train_cli import compose_config\nfrom hepi.rl.trainer import Trainer\n"
+        f"t = Trainer(compose_config({[*TINY, 'processes=2']!r}), run_dir=None, progress=False)\n"
+        "print(t.learner.executor.processes.workers[0].pid, flush=True)\ntime.sleep(120)\n"
+    )
     trainer = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     worker = int(trainer.stdout.readline())
     os.kill(trainer.pid, signal.SIGKILL)
@@ -296,8 +311,11 @@ class _LrRecordingTrainer(Trainer):
 
     def update(self, batch):
         stats = super().update(batch)
-        self.lrs = [*getattr(self, "lrs", []), self.learner.opt_actor.param_groups[0]["lr"],
-                    self.learner.opt_critic.param_groups[0]["lr"]]
+        self.lrs = [
+            *getattr(self, "lrs", []),
+            self.learner.opt_actor.param_groups[0]["lr"],
+            self.learner.opt_critic.param_groups[0]["lr"],
+        ]
         return stats
 
 
@@ -305,8 +323,13 @@ class _LrRecordingTrainer(Trainer):
 def test_lr_anneal_decays_both_learning_rates_linearly_over_total_frames(anneal, tmp_path):
     """Three iterations of 300 frames in total_frames=900: the updates step with 1, 2/3 and 1/3 of
     each learning rate (the frames done before the update over total_frames), or with it unchanged."""
-    cfg = _cfg(f"lr_anneal={str(anneal).lower()}", "lr_actor=1e-3", "lr_critic=2e-3",
-               "total_frames=900", "eval.every=0")
+    cfg = _cfg(
+        f"lr_anneal={str(anneal).lower()}",
+        "lr_actor=1e-3",
+        "lr_critic=2e-3",
+        "total_frames=900",
+        "eval.every=0",
+    )
     trainer = _LrRecordingTrainer(cfg, run_dir=tmp_path, progress=False)
     trainer.train()
     fractions = [1.0, 2.0 / 3.0, 1.0 / 3.0] if anneal else [1.0, 1.0, 1.0]

@@ -51,12 +51,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--checkpoint", default="best", choices=CHECKPOINTS)
     parser.add_argument("--num-envs", type=int, default=None, help="scenes (default: the run's eval size)")
     parser.add_argument("--seed", type=int, default=None, help="scene seed (default: the run's eval seed)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="output file (default <run dir>/eval.json, or eval-<what differs>.json)")
-    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
-                        help="task option for this evaluation (YAML value), e.g. shapes=[star,heart]")
-    parser.add_argument("--noise", nargs="+", default=[], metavar="KEY=STD",
-                        help="observation noise before normalization: pos=STD (m) and/or vel=STD (m/s)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output file (default <run dir>/eval.json, or eval-<what differs>.json)",
+    )
+    parser.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="task option for this evaluation (YAML value), e.g. shapes=[star,heart]",
+    )
+    parser.add_argument(
+        "--noise",
+        nargs="+",
+        default=[],
+        metavar="KEY=STD",
+        help="observation noise before normalization: pos=STD (m) and/or vel=STD (m/s)",
+    )
     args = parser.parse_args(argv)
     run = open_run("hepi eval", args.run_dir, args.checkpoint)
     if run is None:
@@ -118,9 +132,13 @@ def eval_name(changes: dict[str, Any]) -> str:
     return "eval-" + "-".join(f"{k}={_text(v)}" for k, v in changes.items()) + ".json"
 
 
-def eval_changes(run: PolicyCheckpoint, options: dict[str, Any] | None = None,
-                 noise: dict[str, float] | None = None, num_envs: int | None = None,
-                 seed: int | None = None) -> dict[str, Any]:
+def eval_changes(
+    run: PolicyCheckpoint,
+    options: dict[str, Any] | None = None,
+    noise: dict[str, float] | None = None,
+    num_envs: int | None = None,
+    seed: int | None = None,
+) -> dict[str, Any]:
     """What an evaluation of ``run`` with these settings changes from the run's own evaluation: the
     resolved task options that differ from training, non-zero noise (``noise-pos``, ``noise-vel``),
     a checkpoint other than best.pt, other scenes (``num_envs``, ``eval_seed``). Builds no env."""
@@ -131,15 +149,22 @@ def eval_changes(run: PolicyCheckpoint, options: dict[str, Any] | None = None,
     changes: dict[str, Any] = {k: v for k, v in resolved.items() if trained.get(k) != v}
     changes.update({f"noise-{k}": v for k, v in (noise or {}).items() if v})
     own = {"checkpoint": "best", "num_envs": cfg["eval"]["num_envs"], "eval_seed": cfg["eval"]["seed"]}
-    given = {"checkpoint": run.path.stem, "num_envs": num_envs or own["num_envs"],
-             "eval_seed": own["eval_seed"] if seed is None else seed}
+    given = {
+        "checkpoint": run.path.stem,
+        "num_envs": num_envs or own["num_envs"],
+        "eval_seed": own["eval_seed"] if seed is None else seed,
+    }
     changes.update({k: v for k, v in given.items() if v != own[k]})
     return changes
 
 
-def evaluate(run: PolicyCheckpoint, options: dict[str, Any] | None = None,
-             noise: dict[str, float] | None = None, num_envs: int | None = None,
-             seed: int | None = None) -> dict[str, Any]:
+def evaluate(
+    run: PolicyCheckpoint,
+    options: dict[str, Any] | None = None,
+    noise: dict[str, float] | None = None,
+    num_envs: int | None = None,
+    seed: int | None = None,
+) -> dict[str, Any]:
     """Mean-action episodes of ``run`` on fixed scenes, with task ``options`` and observation ``noise``
     ({"pos": std, "vel": std}) for this evaluation only; ``num_envs`` and ``seed`` default to the run's
     evaluation. The result names its file (``name``: :func:`eval_name` of ``changes``, what differs
@@ -156,9 +181,24 @@ def evaluate(run: PolicyCheckpoint, options: dict[str, Any] | None = None,
         return add_observation_noise(obs, task.spec, noise["pos"], noise["vel"], generator)
 
     result = run_episodes(task, run.act, noisy)
-    result.update({"name": eval_name(changes), "changes": changes, "task_options": _listed(task.options),
-                   "noise": noise})
-    result.update({"checkpoint": str(run.path), "frames": run.frames, "iteration": run.iteration,
-                   "task": run.task_id, "model": cfg["model"]["name"], "algo": cfg["algo"]["name"],
-                   "seed": cfg["seed"], "eval_seed": seed})
+    result.update(
+        {
+            "name": eval_name(changes),
+            "changes": changes,
+            "task_options": _listed(task.options),
+            "noise": noise,
+        }
+    )
+    result.update(
+        {
+            "checkpoint": str(run.path),
+            "frames": run.frames,
+            "iteration": run.iteration,
+            "task": run.task_id,
+            "model": cfg["model"]["name"],
+            "algo": cfg["algo"]["name"],
+            "seed": cfg["seed"],
+            "eval_seed": seed,
+        }
+    )
     return result

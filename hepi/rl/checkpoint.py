@@ -56,11 +56,13 @@ def load(path: str | Path) -> dict[str, Any]:
     except Exception as exc:  # torch raises RuntimeError, UnpicklingError, EOFError, KeyError, ... here
         text = str(exc).strip()
         why = type(exc).__name__ + (": " + text.split(". ")[0].splitlines()[0] if text else "")
-        raise CorruptCheckpoint(f"{path}: truncated or corrupt ({path.stat().st_size} bytes; torch.load: "
-                                f"{why}); {expected}") from exc
+        raise CorruptCheckpoint(
+            f"{path}: truncated or corrupt ({path.stat().st_size} bytes; torch.load: {why}); {expected}"
+        ) from exc
     if not isinstance(state, dict):
-        raise CorruptCheckpoint(f"{path}: holds a {type(state).__name__}; {expected} (a dict of "
-                                f"{', '.join(KEYS)})")
+        raise CorruptCheckpoint(
+            f"{path}: holds a {type(state).__name__}; {expected} (a dict of {', '.join(KEYS)})"
+        )
     missing = [k for k in KEYS if k not in state]
     if missing:
         raise CorruptCheckpoint(f"{path}: a dict without {', '.join(missing)}; {expected}")
@@ -94,8 +96,13 @@ def global_rng_state() -> dict[str, Any]:
     kind, keys, pos, has_gauss, gauss = np.random.get_state()
     return {
         "python": [list(s) if isinstance(s, tuple) else s for s in random.getstate()],
-        "numpy": {"kind": kind, "keys": torch.from_numpy(keys.astype(np.int64)), "pos": int(pos),
-                  "has_gauss": int(has_gauss), "gauss": float(gauss)},
+        "numpy": {
+            "kind": kind,
+            "keys": torch.from_numpy(keys.astype(np.int64)),
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "gauss": float(gauss),
+        },
         "torch": torch.get_rng_state(),
     }
 
@@ -155,8 +162,9 @@ def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
     path = next((run_dir / name for name in wanted if (run_dir / name).is_file()), None)
     if path is None:
         problem = "does not exist" if not run_dir.exists() else f"holds no {' or '.join(wanted)}"
-        raise FileNotFoundError(f"{run_dir} {problem}; give a run directory written by hepi train "
-                                f"(it holds best.pt and last.pt)")
+        raise FileNotFoundError(
+            f"{run_dir} {problem}; give a run directory written by hepi train (it holds best.pt and last.pt)"
+        )
     state = load(path)
     cfg = state["config"]
     options = dict(cfg["task"].get("options") or {})
@@ -167,5 +175,14 @@ def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
     normalizer = VecNormalizer.for_spec(spec, floor=cfg["normalizer"]["floor"])
     normalizer.load_state_dict(state["normalizer"])
     counters = state["counters"]
-    return PolicyCheckpoint(policy.to(device).eval(), normalizer, cfg["task"]["id"], options, cfg,
-                            counters["frames"], counters["iteration"], path, device)
+    return PolicyCheckpoint(
+        policy.to(device).eval(),
+        normalizer,
+        cfg["task"]["id"],
+        options,
+        cfg,
+        counters["frames"],
+        counters["iteration"],
+        path,
+        device,
+    )

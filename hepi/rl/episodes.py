@@ -26,13 +26,13 @@ class Actor:
     device: torch.device | str = "cpu"
 
     @classmethod
-    def of_policy(cls, policy: nn.Module, normalizer: VecNormalizer, device: torch.device | str = "cpu"
-                  ) -> Actor:
+    def of_policy(
+        cls, policy: nn.Module, normalizer: VecNormalizer, device: torch.device | str = "cpu"
+    ) -> Actor:
         """The actor of ``policy``'s own mean (``policy.mean_std(graph)[0]``)."""
         return cls(normalizer, lambda graph: policy.mean_std(graph)[0], device)
 
-    def observe(self, obs: Graph, noise_std: float = 0.0, generator: torch.Generator | None = None
-                ) -> Graph:
+    def observe(self, obs: Graph, noise_std: float = 0.0, generator: torch.Generator | None = None) -> Graph:
         """``obs`` normalized (Gaussian noise of ``noise_std`` in normalized units, from
         ``generator``, for training) and on ``device``: what the networks read."""
         return self.normalizer(obs, noise_std=noise_std, generator=generator).to(self.device)
@@ -76,15 +76,20 @@ class EpisodeStats:
         if not self.returns:
             return {}
         returns = torch.cat(self.returns)
-        out = {"return_mean": returns.mean().item(), "return_std": returns.std(unbiased=False).item(),
-               "success_rate": torch.cat(self.successes).mean().item(), "num_episodes": len(returns)}
+        out = {
+            "return_mean": returns.mean().item(),
+            "return_std": returns.std(unbiased=False).item(),
+            "success_rate": torch.cat(self.successes).mean().item(),
+            "num_episodes": len(returns),
+        }
         out.update({f"term/{k}": (torch.cat(v).mean() * self.dt).item() for k, v in self.terms.items()})
         return out
 
 
 @torch.no_grad()
-def run_episodes(task, act: Callable[[Graph], Tensor], transform: Callable[[Graph], Graph] | None = None
-                 ) -> dict[str, float]:
+def run_episodes(
+    task, act: Callable[[Graph], Tensor], transform: Callable[[Graph], Graph] | None = None
+) -> dict[str, float]:
     """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
     ``act`` (a raw observation -> the action [B, *action_shape]: an :class:`Actor`, on frozen
     normalization statistics). ``transform`` maps each raw observation before it (e.g. the

@@ -113,12 +113,18 @@ def make_executor(cfg: dict[str, Any], losses: Losses, spec: TaskSpec, device: t
     if n == 1:
         return LocalExecutor(losses, cfg["shards"])
     if device.type != "cpu":
-        raise ValueError(f"processes={n} splits updates over CPU processes; device={cfg['device']} "
-                         "runs them on the accelerator: use processes=1 there")
+        raise ValueError(
+            f"processes={n} splits updates over CPU processes; device={cfg['device']} "
+            "runs them on the accelerator: use processes=1 there"
+        )
     if cfg["shards"] > 1:
-        raise ValueError(f"processes={n} and shards={cfg['shards']}: choose one way to split the "
-                         "minibatches (processes for the CPU's cores)")
+        raise ValueError(
+            f"processes={n} and shards={cfg['shards']}: choose one way to split the "
+            "minibatches (processes for the CPU's cores)"
+        )
     if cfg["minibatch_size"] < n:
-        raise ValueError(f"minibatch_size must be >= {n} (each of the {n} processes takes a shard of a "
-                         f"minibatch); got {cfg['minibatch_size']}")
+        raise ValueError(
+            f"minibatch_size must be >= {n} (each of the {n} processes takes a shard of a "
+            f"minibatch); got {cfg['minibatch_size']}"
+        )
     return ProcessExecutor(n, losses, cfg, spec)

@@ -34,15 +34,19 @@ class TrainingDiverged(RuntimeError):
 def check_sizes(cfg: dict[str, Any], horizon: int) -> None:
     """The bounds between the rollout and minibatch keys and the task (each key's own: hepi.rl.config)."""
     if cfg["rollout_steps"] % horizon:
-        raise ValueError(f"rollout_steps must be a multiple of the task's horizon {horizon}; "
-                         f"got {cfg['rollout_steps']}")
+        raise ValueError(
+            f"rollout_steps must be a multiple of the task's horizon {horizon}; got {cfg['rollout_steps']}"
+        )
     frames = cfg["num_envs"] * cfg["rollout_steps"]
     if cfg["minibatch_size"] < 2:
-        raise ValueError(f"minibatch_size must be >= 2 (advantages are normalized over a minibatch); "
-                         f"got {cfg['minibatch_size']}")
+        raise ValueError(
+            f"minibatch_size must be >= 2 (advantages are normalized over a minibatch); "
+            f"got {cfg['minibatch_size']}"
+        )
     if cfg["minibatch_size"] > frames:
-        raise ValueError(f"minibatch_size must be <= num_envs * rollout_steps = {frames}; "
-                         f"got {cfg['minibatch_size']}")
+        raise ValueError(
+            f"minibatch_size must be <= num_envs * rollout_steps = {frames}; got {cfg['minibatch_size']}"
+        )
 
 
 class Learner:
@@ -50,8 +54,15 @@ class Learner:
     learning on ``task``, its observations scaled by ``normalizer``. ``generator`` draws the
     observation and action noise and the minibatches."""
 
-    def __init__(self, cfg: dict[str, Any], task, networks: Networks, normalizer: VecNormalizer,
-                 device: torch.device, generator: torch.Generator) -> None:
+    def __init__(
+        self,
+        cfg: dict[str, Any],
+        task,
+        networks: Networks,
+        normalizer: VecNormalizer,
+        device: torch.device,
+        generator: torch.Generator,
+    ) -> None:
         check_sizes(cfg, task.spec.horizon)
         self.cfg, self.task, self.networks, self.normalizer = cfg, task, networks, normalizer
         self.device, self.generator = device, generator
@@ -123,8 +134,10 @@ class Learner:
         _, stats = self.executor.backward(idx, fraction_done)
         actor_loss, critic_loss = stats.pop("actor_loss"), stats.pop("critic_loss")
         if not (torch.isfinite(actor_loss) and torch.isfinite(critic_loss)):
-            raise TrainingDiverged(f"non-finite loss at iteration {iteration}: "
-                                   f"policy {actor_loss.item()}, critic {critic_loss.item()}")
+            raise TrainingDiverged(
+                f"non-finite loss at iteration {iteration}: "
+                f"policy {actor_loss.item()}, critic {critic_loss.item()}"
+            )
         stats["actor_grad_norm"] = self._clip_and_step(self.opt_actor, self.networks.policy)
         stats["critic_grad_norm"] = self._clip_and_step(self.opt_critic, self.networks.critic)
         return stats

@@ -57,6 +57,8 @@ def read_log(run_dir: str | Path) -> list[dict]:
         except json.JSONDecodeError as exc:
             if i == len(lines) - 1 and not text.endswith("\n"):
                 break  # torn by a kill mid-write: the record after the last complete one
-            raise ValueError(f"{path}:{i + 1}: not a JSON record ({exc.msg}); expected one JSON object "
-                             f"per line, written by hepi train") from exc
+            raise ValueError(
+                f"{path}:{i + 1}: not a JSON record ({exc.msg}); expected one JSON object "
+                f"per line, written by hepi train"
+            ) from exc
     return records

@@ -36,8 +36,9 @@ def make_objective(algo: dict[str, Any]):
     allowed = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
     unknown = sorted(set(options) - set(allowed))
     if unknown:
-        raise ValueError(f"algo {name!r}: unknown option(s) {', '.join(unknown)}; "
-                         f"allowed: {', '.join(allowed)}")
+        raise ValueError(
+            f"algo {name!r}: unknown option(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}"
+        )
     return cls(**options)
 
 
@@ -67,12 +68,21 @@ class Losses:
         parameters, so one backward of their sum gives each its gradient; both are also returned
         (detached) in the stats."""
         mean, std, values = self.networks.outputs(mb.obs)
-        pi_loss, stats = self.objective(flat(mean), flat(std**2), flat(mb.actions), mb.log_probs,
-                                        flat(mb.means), flat(mb.variances), adv, fraction_done)
+        pi_loss, stats = self.objective(
+            flat(mean),
+            flat(std**2),
+            flat(mb.actions),
+            mb.log_probs,
+            flat(mb.means),
+            flat(mb.variances),
+            adv,
+            fraction_done,
+        )
         v_loss = self.value_loss(values, mb.values, mb.returns)
         critic_loss = self.critic_coef * v_loss
-        stats.update(value_loss=v_loss.detach(), actor_loss=pi_loss.detach(),
-                     critic_loss=critic_loss.detach())
+        stats.update(
+            value_loss=v_loss.detach(), actor_loss=pi_loss.detach(), critic_loss=critic_loss.detach()
+        )
         return pi_loss + critic_loss, stats
 
     def of_minibatch(self, samples: Samples, idx: Tensor, fraction_done: float) -> ShardLoss:

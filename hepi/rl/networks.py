@@ -22,8 +22,9 @@ class Networks:
     """The policy and critic of a run; with ``autocast`` their forward passes run under torch.autocast
     in bfloat16 on ``device_type`` ("cpu" or "cuda")."""
 
-    def __init__(self, policy: GaussianPolicy, critic: nn.Module, device_type: str = "cpu",
-                 autocast: bool = False) -> None:
+    def __init__(
+        self, policy: GaussianPolicy, critic: nn.Module, device_type: str = "cpu", autocast: bool = False
+    ) -> None:
         self.policy, self.critic = policy, critic
         self.device_type, self.use_autocast = device_type, autocast
 

@@ -21,9 +21,17 @@ class PPOObjective:
             raise ValueError(f"clip_eps must be in (0, 1); got {clip_eps}")
         self.clip_eps, self.anneal, self.entropy_coef = clip_eps, anneal_clip_eps, entropy_coef
 
-    def __call__(self, mean: Tensor, var: Tensor, action: Tensor, old_log_prob: Tensor,
-                 old_mean: Tensor, old_var: Tensor, adv: Tensor, fraction_done: float
-                 ) -> tuple[Tensor, dict[str, Tensor]]:
+    def __call__(
+        self,
+        mean: Tensor,
+        var: Tensor,
+        action: Tensor,
+        old_log_prob: Tensor,
+        old_mean: Tensor,
+        old_var: Tensor,
+        adv: Tensor,
+        fraction_done: float,
+    ) -> tuple[Tensor, dict[str, Tensor]]:
         """mean, var, action, old_mean, old_var: [N, D]; old_log_prob, adv: [N];
         fraction_done in [0, 1]: the share of total_frames trained. Returns (loss, stats)."""
         eps = self.clip_eps * (1.0 - fraction_done) if self.anneal else self.clip_eps

@@ -75,10 +75,25 @@ class UpdateProcesses:
         from_workers = [ctx.Pipe(duplex=False) for _ in range(processes - 1)]
         self.commands = [send for _, send in to_workers]
         self.results = [recv for recv, _ in from_workers]
-        self.workers = [ctx.Process(target=_worker, daemon=True, name=f"hepi-update-{rank}",
-                                    args=(rank, processes, cfg, spec, self.params, self.grads[rank - 1],
-                                          to_workers[rank - 1][0], from_workers[rank - 1][1], os.getpid()))
-                        for rank in range(1, processes)]
+        self.workers = [
+            ctx.Process(
+                target=_worker,
+                daemon=True,
+                name=f"hepi-update-{rank}",
+                args=(
+                    rank,
+                    processes,
+                    cfg,
+                    spec,
+                    self.params,
+                    self.grads[rank - 1],
+                    to_workers[rank - 1][0],
+                    from_workers[rank - 1][1],
+                    os.getpid(),
+                ),
+            )
+            for rank in range(1, processes)
+        ]
         for w in self.workers:
             w.start()
         self._wait()  # each worker reports once it has built its replicas
@@ -91,8 +106,9 @@ class UpdateProcesses:
         for conn in self.commands:
             conn.send(("samples", samples))
 
-    def backward(self, idx: Tensor, fraction_done: float, loss_of: ShardLoss
-                 ) -> tuple[Tensor, dict[str, Tensor]]:
+    def backward(
+        self, idx: Tensor, fraction_done: float, loss_of: ShardLoss
+    ) -> tuple[Tensor, dict[str, Tensor]]:
         """Forward + backward of the minibatch ``idx`` [M] (indices into the samples): shard 0 here
         by ``loss_of(slice)`` (its mean loss and stats), the others in the workers; gradients summed
         into the parameters' ``.grad``. -> (loss, stats) of the whole minibatch, detached."""
@@ -130,9 +146,13 @@ class UpdateProcesses:
         """Shared graphs and outputs shaped like each worker's shard, sent to it once."""
         action = tuple(self.spec.action_shape)
         self.inboxes = [p.apply(lambda t: t.clone().share_memory_()) for p in parts]
-        self.outboxes = [tuple(torch.zeros(shape).share_memory_() for shape in
-                               ((p.batch_size, *action), (p.batch_size, *action), (p.batch_size,)))
-                         for p in parts]
+        self.outboxes = [
+            tuple(
+                torch.zeros(shape).share_memory_()
+                for shape in ((p.batch_size, *action), (p.batch_size, *action), (p.batch_size,))
+            )
+            for p in parts
+        ]
         for conn, inbox, outbox in zip(self.commands, self.inboxes, self.outboxes, strict=True):
             conn.send(("inbox", (inbox, outbox)))
 
@@ -167,8 +187,10 @@ class UpdateProcesses:
         for w in self.workers:
             w.join(timeout=POLL_S)  # an exit code once it has ended
         dead = [w.name for w in self.workers if not w.is_alive()]
-        return RuntimeError(f"update process(es) {', '.join(dead)} died (exit codes "
-                            f"{[w.exitcode for w in self.workers]}); processes=1 runs without")
+        return RuntimeError(
+            f"update process(es) {', '.join(dead)} died (exit codes "
+            f"{[w.exitcode for w in self.workers]}); processes=1 runs without"
+        )
 
     def close(self) -> None:
         """Stop the workers (again: a no-op)."""
@@ -181,8 +203,17 @@ class UpdateProcesses:
         self.commands, self.workers = [], []
 
 
-def _worker(rank: int, n: int, cfg: dict[str, Any], spec: TaskSpec, params: list[Tensor], grads: Tensor,
-            commands: Connection, results: Connection, parent: int) -> None:
+def _worker(
+    rank: int,
+    n: int,
+    cfg: dict[str, Any],
+    spec: TaskSpec,
+    params: list[Tensor],
+    grads: Tensor,
+    commands: Connection,
+    results: Connection,
+    parent: int,
+) -> None:
     """A worker's loop: build the replicas on the shared parameters, then serve minibatches; it ends
     on "stop" or when the trainer's process ``parent`` is gone (killed: no "stop" comes)."""
     try:

@@ -10,8 +10,9 @@ from torch import Tensor
 from hepi.graph import Graph, stack_graphs
 
 
-def gae(rewards: Tensor, values: Tensor, dones: Tensor, last_value: Tensor, gamma: float, lam: float
-        ) -> tuple[Tensor, Tensor]:
+def gae(
+    rewards: Tensor, values: Tensor, dones: Tensor, last_value: Tensor, gamma: float, lam: float
+) -> tuple[Tensor, Tensor]:
     """Generalized advantage estimation over a [T, B] rollout.
 
     rewards, values: [T, B] float; dones: [T, B] bool (True: the episode ended at that step,
@@ -36,13 +37,13 @@ class Samples:
     """A collected rollout of T steps of B envs, flattened to N = T * B samples (index i = t * B + b)."""
 
     obs: Graph
-    actions: Tensor       # [N, A, n_vec, dim]
-    log_probs: Tensor     # [N]
-    means: Tensor         # [N, A, n_vec, dim], the behaviour policy's mean
-    variances: Tensor     # [N, A, n_vec, dim]
-    values: Tensor        # [N]
-    advantages: Tensor    # [N]
-    returns: Tensor       # [N]
+    actions: Tensor  # [N, A, n_vec, dim]
+    log_probs: Tensor  # [N]
+    means: Tensor  # [N, A, n_vec, dim], the behaviour policy's mean
+    variances: Tensor  # [N, A, n_vec, dim]
+    values: Tensor  # [N]
+    advantages: Tensor  # [N]
+    returns: Tensor  # [N]
 
     @property
     def size(self) -> int:
@@ -50,8 +51,13 @@ class Samples:
 
     def index(self, idx: Tensor) -> Samples:
         """The samples ``idx`` [M] (a minibatch)."""
-        return Samples(self.obs.index(idx), *(getattr(self, k)[idx] for k in (
-            "actions", "log_probs", "means", "variances", "values", "advantages", "returns")))
+        return Samples(
+            self.obs.index(idx),
+            *(
+                getattr(self, k)[idx]
+                for k in ("actions", "log_probs", "means", "variances", "values", "advantages", "returns")
+            ),
+        )
 
     def minibatch_indices(self, size: int, generator: torch.Generator):
         """Yield the indices [size] of random disjoint minibatches (the remainder is dropped)."""
@@ -59,7 +65,7 @@ class Samples:
             raise ValueError(f"minibatch_size must be in [1, {self.size}] (frames per iteration); got {size}")
         perm = torch.randperm(self.size, generator=generator)
         for start in range(0, self.size - size + 1, size):
-            yield perm[start:start + size]
+            yield perm[start : start + size]
 
 
 class Rollout:
@@ -68,19 +74,46 @@ class Rollout:
     def __init__(self) -> None:
         self.steps: list[dict] = []
 
-    def add(self, obs: Graph, action: Tensor, log_prob: Tensor, mean: Tensor, var: Tensor,
-            value: Tensor, reward: Tensor, done: Tensor) -> None:
+    def add(
+        self,
+        obs: Graph,
+        action: Tensor,
+        log_prob: Tensor,
+        mean: Tensor,
+        var: Tensor,
+        value: Tensor,
+        reward: Tensor,
+        done: Tensor,
+    ) -> None:
         """Store one step; obs is the graph the action was taken in, done whether the episode ended
         at this step (terminated | truncated: no bootstrap, see :func:`gae`). Shapes [B, ...]."""
-        self.steps.append(dict(obs=obs, action=action, log_prob=log_prob, mean=mean, var=var,
-                               value=value, reward=reward, done=done))
+        self.steps.append(
+            dict(
+                obs=obs,
+                action=action,
+                log_prob=log_prob,
+                mean=mean,
+                var=var,
+                value=value,
+                reward=reward,
+                done=done,
+            )
+        )
 
     def finish(self, last_value: Tensor, gamma: float, lam: float) -> Samples:
         """GAE over the stored steps; last_value [B] is the value of the obs after the last step."""
         col = {k: torch.stack([s[k] for s in self.steps]) for k in self.steps[0] if k != "obs"}
         adv, ret = gae(col["reward"], col["value"], col["done"], last_value, gamma, lam)
         flat = {k: v.reshape(-1, *v.shape[2:]) for k, v in col.items()}
-        samples = Samples(stack_graphs([s["obs"] for s in self.steps]), flat["action"], flat["log_prob"],
-                          flat["mean"], flat["var"], flat["value"], adv.reshape(-1), ret.reshape(-1))
+        samples = Samples(
+            stack_graphs([s["obs"] for s in self.steps]),
+            flat["action"],
+            flat["log_prob"],
+            flat["mean"],
+            flat["var"],
+            flat["value"],
+            adv.reshape(-1),
+            ret.reshape(-1),
+        )
         self.steps = []
         return samples

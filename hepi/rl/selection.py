@@ -26,8 +26,12 @@ def score(scalars: dict[str, float]) -> tuple[float, float]:
 
 def record(evaluation: dict[str, float], counters: dict[str, Any]) -> dict[str, Any]:
     """A candidate: its iteration and frames (``counters``) and its training ``evaluation``."""
-    return {"iteration": counters["iteration"], "frames": counters["frames"],
-            "success_rate": evaluation["success_rate"], "return_mean": evaluation["return_mean"]}
+    return {
+        "iteration": counters["iteration"],
+        "frames": counters["frames"],
+        "success_rate": evaluation["success_rate"],
+        "return_mean": evaluation["return_mean"],
+    }
 
 
 class Finalists:
@@ -49,7 +53,7 @@ class Finalists:
         # a resumed run evaluates an iteration again after the checkpoint it came from: replace it
         kept = [r for r in self.records if r["iteration"] != new["iteration"]]
         ranked = sorted(kept + [new], key=score, reverse=True)
-        self.records, dropped = ranked[:self.k], ranked[self.k:]
+        self.records, dropped = ranked[: self.k], ranked[self.k :]
         if new in self.records:
             directory.mkdir(parents=True, exist_ok=True)
             checkpoint.save(directory / new["file"], state)
@@ -61,8 +65,13 @@ class Finalists:
         return [(r, checkpoint.load(directory / r["file"])) for r in self.records]
 
 
-def rescore(candidates: list[tuple[dict[str, Any], dict[str, Any]]], task, policy: nn.Module,
-            normalizer: VecNormalizer, device: str = "cpu") -> tuple[int, list[dict[str, Any]]]:
+def rescore(
+    candidates: list[tuple[dict[str, Any], dict[str, Any]]],
+    task,
+    policy: nn.Module,
+    normalizer: VecNormalizer,
+    device: str = "cpu",
+) -> tuple[int, list[dict[str, Any]]]:
     """Score each (record, state) of ``candidates`` on ``task``'s scenes (one mean-action episode
     per env; ``policy``, put in eval mode, and ``normalizer`` are overwritten with each state's).
     Returns the index of the best (success rate, then return) and one row per candidate: its record
@@ -73,7 +82,12 @@ def rescore(candidates: list[tuple[dict[str, Any], dict[str, Any]]], task, polic
         policy.load_state_dict(state["policy"])
         normalizer.load_state_dict(state["normalizer"])
         results.append(run_episodes(task, actor))
-    rows = [{**{k: v for k, v in rec.items() if k != "file"}, "final_success_rate": res["success_rate"],
-             "final_return_mean": res["return_mean"]}
-            for (rec, _), res in zip(candidates, results, strict=True)]
+    rows = [
+        {
+            **{k: v for k, v in rec.items() if k != "file"},
+            "final_success_rate": res["success_rate"],
+            "final_return_mean": res["return_mean"],
+        }
+        for (rec, _), res in zip(candidates, results, strict=True)
+    ]
     return max(range(len(rows)), key=lambda i: score(results[i])), rows

@@ -103,8 +103,9 @@ class Trainer:
         self.device = torch_device(cfg["device"])
         self.physics = {"backend": cfg["backend"], "warp_device": cfg["warp_device"]}
         task_opts = cfg["task"]["options"]
-        self.task = hepi.make(cfg["task"]["id"], cfg["num_envs"], seed=cfg["seed"], **self.physics,
-                              **task_opts)
+        self.task = hepi.make(
+            cfg["task"]["id"], cfg["num_envs"], seed=cfg["seed"], **self.physics, **task_opts
+        )
         self.spec = self.task.spec
         networks = build_networks(cfg, self.spec).to(self.device)
         self.policy, self.critic = networks.policy, networks.critic
@@ -136,8 +137,9 @@ class Trainer:
         policy in eval mode, acting as the learner's actor does (over its update processes, if any)."""
         if self._eval_task is None:
             ev, task = self.cfg["eval"], self.cfg["task"]
-            self._eval_task = hepi.make(task["id"], ev["num_envs"], seed=ev["seed"], **self.physics,
-                                        **task["options"])
+            self._eval_task = hepi.make(
+                task["id"], ev["num_envs"], seed=ev["seed"], **self.physics, **task["options"]
+            )
         was_training = self.policy.training
         self.policy.eval()
         try:
@@ -148,18 +150,26 @@ class Trainer:
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue the run (see :mod:`hepi.rl.checkpoint`)."""
-        state = copy.deepcopy({
-            "config": self.cfg,
-            "policy": self.policy.state_dict(),
-            "critic": self.critic.state_dict(),
-            "normalizer": self.normalizer.state_dict(),
-            "opt_actor": self.learner.opt_actor.state_dict(),
-            "opt_critic": self.learner.opt_critic.state_dict(),
-            "counters": {"iteration": self.iteration, "frames": self.frames, "elapsed": self.elapsed,
-                         "wall": self.wall, "best_return": self.best_return,
-                         "best_success": self.best_success, "finalists": self.finalists.records},
-            "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state()},
-        })
+        state = copy.deepcopy(
+            {
+                "config": self.cfg,
+                "policy": self.policy.state_dict(),
+                "critic": self.critic.state_dict(),
+                "normalizer": self.normalizer.state_dict(),
+                "opt_actor": self.learner.opt_actor.state_dict(),
+                "opt_critic": self.learner.opt_critic.state_dict(),
+                "counters": {
+                    "iteration": self.iteration,
+                    "frames": self.frames,
+                    "elapsed": self.elapsed,
+                    "wall": self.wall,
+                    "best_return": self.best_return,
+                    "best_success": self.best_success,
+                    "finalists": self.finalists.records,
+                },
+                "rng": {"global": checkpoint.global_rng_state(), "sampler": self.generator.get_state()},
+            }
+        )
         state["task"] = checkpoint.to_tensors(self.task.get_state())  # get_state copies already
         return state
 
@@ -181,8 +191,13 @@ class Trainer:
         self.learner.obs = self.task.set_state(checkpoint.to_arrays(state["task"]))  # the scenes in progress
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, run_dir: str | Path | None = None,
-                        overrides: dict[str, Any] | None = None, progress: bool = True) -> Trainer:
+    def from_checkpoint(
+        cls,
+        path: str | Path,
+        run_dir: str | Path | None = None,
+        overrides: dict[str, Any] | None = None,
+        progress: bool = True,
+    ) -> Trainer:
         """A trainer restored from ``path``; ``overrides`` are merged into the saved config."""
         state = checkpoint.load(path)
         cfg = OmegaConf.to_container(OmegaConf.merge(state["config"], overrides or {}))
@@ -202,9 +217,14 @@ class Trainer:
         """The task as trained: id, resolved options (defaults filled in) and feature names."""
         options = {k: list(v) if isinstance(v, tuple) else v for k, v in self.task.options.items()}
         spec = self.spec
-        return {"task": spec.name, "options": options, "obj_vec": list(spec.obj_vec),
-                "act_vec": list(spec.act_vec), "act_scalar": list(spec.act_scalar),
-                "length_scale": spec.length_scale}
+        return {
+            "task": spec.name,
+            "options": options,
+            "obj_vec": list(spec.obj_vec),
+            "act_vec": list(spec.act_vec),
+            "act_scalar": list(spec.act_scalar),
+            "length_scale": spec.length_scale,
+        }
 
     def train(self) -> dict[str, float]:
         """Train until ``total_frames``, or until ``max_minutes`` of wall-clock (training +
@@ -244,9 +264,12 @@ class Trainer:
             except KeyboardInterrupt as stop:
                 self.save("last", self._snapshot)
                 bar.close()  # print below the bar, on the real stdout: the command must not wrap
-                print(f"\n{how_stopped(stop)[0]}: saved {self.run_dir / 'last.pt'} "
-                      f"(iteration {self._snapshot['counters']['iteration']}); continue with:\n"
-                      f"hepi train resume={shlex.quote(str(self.run_dir))}", flush=True)
+                print(
+                    f"\n{how_stopped(stop)[0]}: saved {self.run_dir / 'last.pt'} "
+                    f"(iteration {self._snapshot['counters']['iteration']}); continue with:\n"
+                    f"hepi train resume={shlex.quote(str(self.run_dir))}",
+                    flush=True,
+                )
                 raise
             finally:
                 bar.close()
@@ -262,8 +285,11 @@ class Trainer:
             self.best_success, self.best_return = score(evaluation)
         if self.finalists.k:
             self.finalists.offer(self.run_dir / "finalists", evaluation, self._snapshot)
-        self._snapshot["counters"].update(best_success=self.best_success, best_return=self.best_return,
-                                          finalists=list(self.finalists.records))
+        self._snapshot["counters"].update(
+            best_success=self.best_success,
+            best_return=self.best_return,
+            finalists=list(self.finalists.records),
+        )
         if is_best:
             self.save("best", self._snapshot)
         self.save("last", self._snapshot)
@@ -278,22 +304,40 @@ class Trainer:
         if all(r["iteration"] != self.iteration for r, _ in candidates):
             candidates.append((record(_evaluation(scalars), self._snapshot["counters"]), self._snapshot))
         scenes = ev["final_num_envs"]
-        print(f"selecting best.pt: {len(candidates)} checkpoints, {scenes} scenes each (seed "
-              f"{ev['final_seed']})", flush=True)
+        print(
+            f"selecting best.pt: {len(candidates)} checkpoints, {scenes} scenes each (seed "
+            f"{ev['final_seed']})",
+            flush=True,
+        )
         task = hepi.make(task_cfg["id"], scenes, seed=ev["final_seed"], **self.physics, **task_cfg["options"])
-        best, rows = rescore(candidates, task, copy.deepcopy(self.policy), copy.deepcopy(self.normalizer),
-                             str(self.device))
+        best, rows = rescore(
+            candidates, task, copy.deepcopy(self.policy), copy.deepcopy(self.normalizer), str(self.device)
+        )
         chosen = candidates[best][1]
         chosen["counters"]["selected"] = rows[best]
         self.save("best", chosen)
         seconds = time.perf_counter() - start
-        atomic_write(self.run_dir / "selection.json", json.dumps(
-            {"num_envs": scenes, "seed": ev["final_seed"], "seconds": seconds, "chosen": best,
-             "candidates": rows}, indent=2) + "\n")
+        atomic_write(
+            self.run_dir / "selection.json",
+            json.dumps(
+                {
+                    "num_envs": scenes,
+                    "seed": ev["final_seed"],
+                    "seconds": seconds,
+                    "chosen": best,
+                    "candidates": rows,
+                },
+                indent=2,
+            )
+            + "\n",
+        )
         for i, row in enumerate(rows):
-            print(f"  {'*' if i == best else ' '} iteration {row['iteration']:>5} ({_count(row['frames'])} "
-                  f"frames): evaluation {row['success_rate']:.0%}, selection {row['final_success_rate']:.0%} "
-                  f"return {row['final_return_mean']:.3g}", flush=True)
+            print(
+                f"  {'*' if i == best else ' '} iteration {row['iteration']:>5} ({_count(row['frames'])} "
+                f"frames): evaluation {row['success_rate']:.0%}, selection {row['final_success_rate']:.0%} "
+                f"return {row['final_return_mean']:.3g}",
+                flush=True,
+            )
         print(f"best.pt = iteration {rows[best]['iteration']} ({seconds:.0f} s)", flush=True)
 
     def _finished(self, running_s: float = 0.0) -> bool:
@@ -314,8 +358,14 @@ class Trainer:
         self.frames += samples.size
         dt = time.perf_counter() - start
         self.elapsed += dt
-        scalars.update({"iteration": self.iteration, "time/train_s": self.elapsed,
-                        "time/fps": samples.size / dt, "time/collect_fraction": t_collect / dt})
+        scalars.update(
+            {
+                "iteration": self.iteration,
+                "time/train_s": self.elapsed,
+                "time/fps": samples.size / dt,
+                "time/collect_fraction": t_collect / dt,
+            }
+        )
         every = self.cfg["eval"]["every"]
         last = self._finished(time.perf_counter() - start)
         if last or (every and self.iteration % every == 0):  # every = 0: only at the end
@@ -362,8 +412,9 @@ class _Progress:
 
             text = TextColumn("{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis"))
             frames = TextColumn("{task.fields[frames]}")
-            self.bar = Progress(TextColumn("[bold]train"), BarColumn(bar_width=12), frames,
-                                TimeElapsedColumn(), text)
+            self.bar = Progress(
+                TextColumn("[bold]train"), BarColumn(bar_width=12), frames, TimeElapsedColumn(), text
+            )
             self.bar.start()
             self.id = self.bar.add_task("", total=total, completed=done, frames=self._frames(done))
 
@@ -374,8 +425,9 @@ class _Progress:
         if self.bar is None:
             return
         self.latest.update(scalars)
-        self.bar.update(self.id, completed=frames, frames=self._frames(frames),
-                        description=_describe(self.latest))
+        self.bar.update(
+            self.id, completed=frames, frames=self._frames(frames), description=_describe(self.latest)
+        )
 
     def close(self) -> None:
         """Stop the bar (again: a no-op)."""

@@ -17,20 +17,35 @@ class TRPLObjective:
 
     name = "trpl"
 
-    def __init__(self, kind: str = "kl", mean_bound: float = 0.05, cov_bound: float = 0.001,
-                 trust_region_coef: float = 4.0, entropy_coef: float = 0.005):
+    def __init__(
+        self,
+        kind: str = "kl",
+        mean_bound: float = 0.05,
+        cov_bound: float = 0.001,
+        trust_region_coef: float = 4.0,
+        entropy_coef: float = 0.005,
+    ):
         self.kind, self.mean_bound, self.cov_bound = kind, mean_bound, cov_bound
         self.trust_region_coef, self.entropy_coef = trust_region_coef, entropy_coef
         # fail early on a bad kind or bound
         one = torch.ones(1, 1)
         project(kind, one, one, one, one, mean_bound, cov_bound)
 
-    def __call__(self, mean: Tensor, var: Tensor, action: Tensor, old_log_prob: Tensor,
-                 old_mean: Tensor, old_var: Tensor, adv: Tensor, fraction_done: float
-                 ) -> tuple[Tensor, dict[str, Tensor]]:
+    def __call__(
+        self,
+        mean: Tensor,
+        var: Tensor,
+        action: Tensor,
+        old_log_prob: Tensor,
+        old_mean: Tensor,
+        old_var: Tensor,
+        adv: Tensor,
+        fraction_done: float,
+    ) -> tuple[Tensor, dict[str, Tensor]]:
         """Same signature as :class:`hepi.rl.ppo.PPOObjective`; ``fraction_done`` is unused."""
-        proj_mean, proj_var = project(self.kind, mean, var, old_mean, old_var,
-                                      self.mean_bound, self.cov_bound)
+        proj_mean, proj_var = project(
+            self.kind, mean, var, old_mean, old_var, self.mean_bound, self.cov_bound
+        )
         ratio = (log_prob(proj_mean, proj_var, action) - old_log_prob).exp()
         surrogate = (ratio * adv).mean()
         tr_loss = trust_region_loss(self.kind, mean, var, proj_mean, proj_var)
