@@ -7,12 +7,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import torch
 from torch import Tensor, nn
 
 from hepi.graph import Graph
 from hepi.rl.normalize import VecNormalizer
+
+if TYPE_CHECKING:
+    from hepi.tasks.base import BatchedTask
 
 
 @dataclass
@@ -88,7 +92,7 @@ class EpisodeStats:
 
 @torch.no_grad()
 def run_episodes(
-    task, act: Callable[[Graph], Tensor], transform: Callable[[Graph], Graph] | None = None
+    task: BatchedTask, act: Callable[[Graph], Tensor], transform: Callable[[Graph], Graph] | None = None
 ) -> dict[str, float]:
     """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
     ``act`` (a raw observation -> the action [B, *action_shape]: an :class:`Actor`, on frozen

@@ -13,7 +13,7 @@ executor's (:mod:`hepi.rl.executor`); every way computes the loss of ``Losses.of
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import Tensor
@@ -25,6 +25,9 @@ from hepi.rl.losses import Losses, make_objective
 from hepi.rl.networks import Networks
 from hepi.rl.normalize import VecNormalizer
 from hepi.rl.rollout import Rollout, Samples
+
+if TYPE_CHECKING:
+    from hepi.tasks.base import BatchedTask
 
 
 class TrainingDiverged(RuntimeError):
@@ -57,7 +60,7 @@ class Learner:
     def __init__(
         self,
         cfg: dict[str, Any],
-        task,
+        task: BatchedTask,
         networks: Networks,
         normalizer: VecNormalizer,
         device: torch.device,
