@@ -18,14 +18,25 @@ from omegaconf import OmegaConf
 from hepi.eval import evaluate
 from hepi.graph import stack_graphs
 from hepi.rl import train_cli
-from hepi.rl.episodes import run_episodes
+from hepi.rl.episodes import Actor, run_episodes
 from hepi.rl.logger import read_log
 from hepi.rl.memory import keep_freed_memory
 from hepi.rl.trainer import Trainer, TrainingDiverged
 
-TINY = ["preset=cpu", "num_envs=3", "rollout_steps=100", "epochs=1", "minibatch_size=150",
-        "model.options.ori_dim=4", "model.options.hidden=8", "critic.hidden=16", "eval.every=2",
-        "eval.num_envs=2", "tensorboard=false", "total_frames=600"]
+TINY = [
+    "preset=cpu",
+    "num_envs=3",
+    "rollout_steps=100",
+    "epochs=1",
+    "minibatch_size=150",
+    "model.options.ori_dim=4",
+    "model.options.hidden=8",
+    "critic.hidden=16",
+    "eval.every=2",
+    "eval.num_envs=2",
+    "tensorboard=false",
+    "total_frames=600",
+]
 
 
 def _cfg(*overrides):
@@ -82,8 +93,10 @@ def test_interrupted_and_resumed_run_matches_uninterrupted(full_run, tmp_path):
         assert [r.get(key) for r in log_full] == [r.get(key) for r in log_resumed]
     # the run learned something: parameters moved from their initialization
     fresh = Trainer(_cfg(), progress=False)
-    moved = [not torch.equal(a, b) for a, b in zip(fresh.policy.state_dict().values(),
-                                                   full.policy.state_dict().values(), strict=True)]
+    moved = [
+        not torch.equal(a, b)
+        for a, b in zip(fresh.policy.state_dict().values(), full.policy.state_dict().values(), strict=True)
+    ]
     assert any(moved)
 
 
@@ -126,13 +139,13 @@ def test_eval_writes_json_with_fixed_scenes(full_run):
 def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
     trainer = Trainer(_cfg(), run_dir=tmp_path, progress=False)
 
-    good = trainer.losses.objective
+    good = trainer.learner.losses.objective
 
     def nan_after_first(mean, var, *args):
         loss, stats = good(mean, var, *args)
         return (loss * float("nan") if trainer.iteration >= 1 else loss), stats
 
-    trainer.losses.objective = nan_after_first
+    trainer.learner.losses.objective = nan_after_first
     with pytest.raises(TrainingDiverged, match="non-finite loss at iteration 2"):
         trainer.train()
     assert torch.load(tmp_path / "last.pt", weights_only=True)["counters"]["iteration"] == 1
@@ -179,7 +192,7 @@ def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
     trains the same networks as one process, to float32 round-off; the worker stops with close()."""
     full, _ = full_run
     split = Trainer(_cfg("processes=2"), run_dir=tmp_path, progress=False)
-    worker = split.processes.workers[0]
+    worker = split.learner.executor.processes.workers[0]
     assert worker.is_alive()
     split.train()
     _assert_same_networks(split, full)
@@ -188,23 +201,23 @@ def test_updates_over_two_processes_match_one_process(full_run, tmp_path):
 
 
 def test_collection_forward_over_two_processes_matches_one_process():
-    """Trainer.act with processes=2 (the worker computing the later shard of the envs: 2 of 3) gives
-    one process's mean, std and value; after a step of the shared parameters the worker's outputs
-    follow it, and a batch of another size gets new shared buffers; evaluate() acts through it."""
+    """The executor's forward with processes=2 (the worker computing the later shard of the envs: 2
+    of 3) gives one process's mean, std and value; after a step of the shared parameters the worker's
+    outputs follow it, and a batch of another size gets new shared buffers; evaluate() acts through it."""
     split = Trainer(_cfg("processes=2", "eval.num_envs=3"), run_dir=None, progress=False)
     try:
-        obs = split.normalizer(split.obs)
+        obs = split.normalizer(split.learner.obs)
         for graph in (obs, stack_graphs([obs, obs]), obs):
             for p in split.policy.parameters():  # in place: the worker shares them
                 p.data.add_(0.01 * torch.randn_like(p))
-            want = split.losses.forward(graph)
-            got = split.act(graph)
+            want = split.learner.networks.outputs(graph)
+            got = split.learner.executor.forward(graph)
             for a, b in zip(want, got, strict=True):
                 assert b.shape == a.shape
                 torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
         # the trainer's evaluation acts through the same split: one process's episodes
         got = split.evaluate()
-        want = run_episodes(split._eval_task, split.policy, split.normalizer)
+        want = run_episodes(split._eval_task, Actor.of_policy(split.policy, split.normalizer))
         assert got.keys() == want.keys() and got["num_episodes"] == 3
         for k in want:
             assert got[k] == pytest.approx(want[k], rel=1e-4, abs=1e-5), k
@@ -214,9 +227,11 @@ def test_collection_forward_over_two_processes_matches_one_process():
 
 def test_an_update_process_ends_when_its_trainer_is_killed():
     """SIGKILL gives the worker no "stop": it notices its parent is gone and exits by itself."""
-    code = ("import time\nfrom hepi.rl.train_cli import compose_config\nfrom hepi.rl.trainer import Trainer\n"
-            f"t = Trainer(compose_config({[*TINY, 'processes=2']!r}), run_dir=None, progress=False)\n"
-            "print(t.processes.workers[0].pid, flush=True)\ntime.sleep(120)\n")
+    code = (
+        "import time\nfrom hepi.rl.train_cli import compose_config\nfrom hepi.rl.trainer import Trainer\n"
+        f"t = Trainer(compose_config({[*TINY, 'processes=2']!r}), run_dir=None, progress=False)\n"
+        "print(t.learner.executor.processes.workers[0].pid, flush=True)\ntime.sleep(120)\n"
+    )
     trainer = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     worker = int(trainer.stdout.readline())
     os.kill(trainer.pid, signal.SIGKILL)
@@ -296,8 +311,11 @@ class _LrRecordingTrainer(Trainer):
 
     def update(self, batch):
         stats = super().update(batch)
-        self.lrs = [*getattr(self, "lrs", []), self.opt_actor.param_groups[0]["lr"],
-                    self.opt_critic.param_groups[0]["lr"]]
+        self.lrs = [
+            *getattr(self, "lrs", []),
+            self.learner.opt_actor.param_groups[0]["lr"],
+            self.learner.opt_critic.param_groups[0]["lr"],
+        ]
         return stats
 
 
@@ -305,8 +323,13 @@ class _LrRecordingTrainer(Trainer):
 def test_lr_anneal_decays_both_learning_rates_linearly_over_total_frames(anneal, tmp_path):
     """Three iterations of 300 frames in total_frames=900: the updates step with 1, 2/3 and 1/3 of
     each learning rate (the frames done before the update over total_frames), or with it unchanged."""
-    cfg = _cfg(f"lr_anneal={str(anneal).lower()}", "lr_actor=1e-3", "lr_critic=2e-3",
-               "total_frames=900", "eval.every=0")
+    cfg = _cfg(
+        f"lr_anneal={str(anneal).lower()}",
+        "lr_actor=1e-3",
+        "lr_critic=2e-3",
+        "total_frames=900",
+        "eval.every=0",
+    )
     trainer = _LrRecordingTrainer(cfg, run_dir=tmp_path, progress=False)
     trainer.train()
     fractions = [1.0, 2.0 / 3.0, 1.0 / 3.0] if anneal else [1.0, 1.0, 1.0]

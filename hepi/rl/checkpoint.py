@@ -8,9 +8,9 @@ A run directory written by ``hepi train`` holds ``last.pt`` (the latest state) a
 
 from __future__ import annotations
 
-import os
 import random
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -19,8 +19,10 @@ import torch
 from torch import Tensor, nn
 
 from hepi.graph import Graph
-from hepi.nn import make_policy
 from hepi.rl.device import inference_device
+from hepi.rl.episodes import Actor
+from hepi.rl.files import atomic_write
+from hepi.rl.networks import build_networks
 from hepi.rl.normalize import VecNormalizer
 from hepi.tasks.registry import spec as task_spec
 
@@ -34,11 +36,8 @@ class CorruptCheckpoint(ValueError):
 
 
 def save(path: str | Path, state: dict[str, Any]) -> None:
-    """Write ``state`` atomically (a temporary file renamed into place)."""
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    """Write ``state`` atomically (:func:`hepi.rl.files.atomic_write`)."""
+    atomic_write(path, lambda tmp: torch.save(state, tmp))
 
 
 def load(path: str | Path) -> dict[str, Any]:
@@ -57,11 +56,13 @@ def load(path: str | Path) -> dict[str, Any]:
     except Exception as exc:  # torch raises RuntimeError, UnpicklingError, EOFError, KeyError, ... here
         text = str(exc).strip()
         why = type(exc).__name__ + (": " + text.split(". ")[0].splitlines()[0] if text else "")
-        raise CorruptCheckpoint(f"{path}: truncated or corrupt ({path.stat().st_size} bytes; torch.load: "
-                                f"{why}); {expected}") from exc
+        raise CorruptCheckpoint(
+            f"{path}: truncated or corrupt ({path.stat().st_size} bytes; torch.load: {why}); {expected}"
+        ) from exc
     if not isinstance(state, dict):
-        raise CorruptCheckpoint(f"{path}: holds a {type(state).__name__}; {expected} (a dict of "
-                                f"{', '.join(KEYS)})")
+        raise CorruptCheckpoint(
+            f"{path}: holds a {type(state).__name__}; {expected} (a dict of {', '.join(KEYS)})"
+        )
     missing = [k for k in KEYS if k not in state]
     if missing:
         raise CorruptCheckpoint(f"{path}: a dict without {', '.join(missing)}; {expected}")
@@ -95,8 +96,13 @@ def global_rng_state() -> dict[str, Any]:
     kind, keys, pos, has_gauss, gauss = np.random.get_state()
     return {
         "python": [list(s) if isinstance(s, tuple) else s for s in random.getstate()],
-        "numpy": {"kind": kind, "keys": torch.from_numpy(keys.astype(np.int64)), "pos": int(pos),
-                  "has_gauss": int(has_gauss), "gauss": float(gauss)},
+        "numpy": {
+            "kind": kind,
+            "keys": torch.from_numpy(keys.astype(np.int64)),
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "gauss": float(gauss),
+        },
         "torch": torch.get_rng_state(),
     }
 
@@ -132,11 +138,14 @@ class PolicyCheckpoint:
         if self.config.get("threads"):
             torch.set_num_threads(int(self.config["threads"]))
 
-    @torch.no_grad()
+    @cached_property
+    def actor(self) -> Actor:
+        """Observe -> normalize -> the policy's mean, on this checkpoint's frozen statistics."""
+        return Actor.of_policy(self.policy, self.normalizer, self.device)
+
     def act(self, obs: Graph) -> Tensor:
         """The policy's mean action [B, *action_shape] (float32, CPU) for a raw observation."""
-        mean, _ = self.policy.mean_std(self.normalizer(obs).to(self.device))
-        return mean.float().cpu()
+        return self.actor(obs)
 
 
 def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
@@ -153,17 +162,27 @@ def load_policy(run_dir: str | Path, which: str = "best") -> PolicyCheckpoint:
     path = next((run_dir / name for name in wanted if (run_dir / name).is_file()), None)
     if path is None:
         problem = "does not exist" if not run_dir.exists() else f"holds no {' or '.join(wanted)}"
-        raise FileNotFoundError(f"{run_dir} {problem}; give a run directory written by hepi train "
-                                f"(it holds best.pt and last.pt)")
+        raise FileNotFoundError(
+            f"{run_dir} {problem}; give a run directory written by hepi train (it holds best.pt and last.pt)"
+        )
     state = load(path)
     cfg = state["config"]
     options = dict(cfg["task"].get("options") or {})
     spec = task_spec(cfg["task"]["id"], **options)
     device = inference_device(cfg["device"])
-    policy = make_policy(cfg["model"]["name"], spec, **(cfg["model"].get("options") or {}))
+    policy = build_networks(cfg, spec).policy
     policy.load_state_dict(state["policy"])
     normalizer = VecNormalizer.for_spec(spec, floor=cfg["normalizer"]["floor"])
     normalizer.load_state_dict(state["normalizer"])
     counters = state["counters"]
-    return PolicyCheckpoint(policy.to(device).eval(), normalizer, cfg["task"]["id"], options, cfg,
-                            counters["frames"], counters["iteration"], path, device)
+    return PolicyCheckpoint(
+        policy.to(device).eval(),
+        normalizer,
+        cfg["task"]["id"],
+        options,
+        cfg,
+        counters["frames"],
+        counters["iteration"],
+        path,
+        device,
+    )
