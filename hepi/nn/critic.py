@@ -49,5 +49,5 @@ class DeepSetsCritic(nn.Module):
         check_graph(graph, self.spec, self.norm.weight, node_sets=("critic",))
         nodes = masked(graph.critic)
         h = self.inner(invariant_features(nodes.scalar, nodes.vec, self.z_features))  # [B, N, H]
-        pooled = (h * nodes.mask[..., None]).sum(dim=1)
+        pooled = torch.bmm(nodes.mask[:, None, :].to(h.dtype), h).squeeze(1)  # sum over real nodes [B, H]
         return self.outer(self.norm(pooled)).squeeze(-1)
