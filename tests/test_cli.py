@@ -17,7 +17,8 @@ import torch
 from hepi import bench, cli
 from hepi.rl import checkpoint, train_cli
 from hepi.rl.logger import read_log
-from hepi.rl.trainer import Trainer, _Progress
+from hepi.rl.progress import TrainingProgress
+from hepi.rl.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["preset=cpu", "num_envs=2", "rollout_steps=100", "epochs=1", "minibatch_size=100", "model=gnn",
@@ -273,7 +274,7 @@ def test_ctrl_c_prints_the_resume_command_on_its_own_line(trained, tmp_path, mon
 def test_progress_bar_shows_eval_success_at_80_columns(monkeypatch, capsys):
     monkeypatch.setenv("COLUMNS", "80")
     monkeypatch.setenv("FORCE_COLOR", "1")
-    bar = _Progress(True, total=2_000_000, done=0)
+    bar = TrainingProgress(True, total=2_000_000, done=0)
     bar.update(1_203_200, {"train/return_mean": -12.34, "train/success_rate": 0.5,
                            "eval/return_mean": -10.56, "eval/success_rate": 0.8})
     bar.update(1_206_400, {"train/return_mean": -12.01})  # no evaluation this iteration: still shown

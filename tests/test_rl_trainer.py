@@ -1,6 +1,7 @@
 """End-to-end trainer checks on a tiny rigid-sliding config (real MuJoCo task, real HEPi):
 exact resume after an interruption, NaN handling, eval.json, CLI errors."""
 
+import io
 import json
 import math
 import os
@@ -334,3 +335,36 @@ def test_lr_anneal_decays_both_learning_rates_linearly_over_total_frames(anneal,
     trainer.train()
     fractions = [1.0, 2.0 / 3.0, 1.0 / 3.0] if anneal else [1.0, 1.0, 1.0]
     assert trainer.lrs == pytest.approx([lr * f for f in fractions for lr in (1e-3, 2e-3)])
+
+
+def test_progress_reports_every_step_and_the_frames_a_run_stops_at(tmp_path, capsys):
+    """Collection ticks per env step, the update per minibatch, evaluation per env step; without a
+    terminal one line per iteration, over total_frames rounded up to whole iterations."""
+    trainer = Trainer(_cfg("total_frames=1", "eval.every=1"), run_dir=tmp_path, progress=True)
+    ticks = []
+    trainer.learner.tick = lambda *a: ticks.append(a)
+    samples, _ = trainer.collect()
+    trainer.update(samples)
+    assert [t for t in ticks if t[0] == "collect"] == [("collect", i, 100) for i in range(1, 101)]
+    assert [t for t in ticks if t[0] == "update"] == [("update", 1, 2), ("update", 2, 2)]  # 300 / 150
+    trainer = Trainer(_cfg("total_frames=1", "eval.every=1"), run_dir=tmp_path / "run", progress=True)
+    trainer.train()
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "train 0/300"  # one iteration of 3 envs x 100 steps, not "0/1"
+    assert lines[1].startswith("train 300/300 iteration 1 ") and "eval succ" in lines[1]
+    assert trainer.learner.tick is None  # the bar is gone with the run
+
+
+def test_progress_without_a_terminal_reports_a_long_step(monkeypatch):
+    from hepi.rl import progress
+
+    out = io.StringIO()
+    bar = progress.TrainingProgress(True, total=6400, done=0, stream=out)
+    monkeypatch.setattr(progress, "QUIET_S", 0.0)
+    bar.step("update", 3, 80)
+    bar.update(3200, {"iteration": 1, "time/fps": 123.4, "eval/success_rate": 0.5, "eval/return_mean": -2.0})
+    bar.close()
+    bar.step("update", 4, 80)  # closed: silent
+    assert out.getvalue().splitlines() == [
+        "train 0/6.4k", "  ... update 3/80",
+        "train 3.2k/6.4k iteration 1 123 frames/s | eval succ 50% ret -2"]

@@ -29,6 +29,7 @@ import hepi
 from hepi.eval.noise import add_observation_noise, parse_noise
 from hepi.rl.checkpoint import CHECKPOINTS, CorruptCheckpoint, PolicyCheckpoint, load_policy
 from hepi.rl.episodes import run_episodes
+from hepi.rl.progress import Tick, step_bar
 from hepi.tasks.registry import task_class
 
 
@@ -84,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     try:
-        result = evaluate(run, overrides, noise, args.num_envs, args.seed)
+        with step_bar("hepi eval") as tick:
+            result = evaluate(run, overrides, noise, args.num_envs, args.seed, tick)
     except ValueError as exc:
         parser.error(str(exc))
     out = args.out or args.run_dir / result["name"]
@@ -164,11 +166,12 @@ def evaluate(
     noise: dict[str, float] | None = None,
     num_envs: int | None = None,
     seed: int | None = None,
+    tick: Tick | None = None,
 ) -> dict[str, Any]:
     """Mean-action episodes of ``run`` on fixed scenes, with task ``options`` and observation ``noise``
     ({"pos": std, "vel": std}) for this evaluation only; ``num_envs`` and ``seed`` default to the run's
     evaluation. The result names its file (``name``: :func:`eval_name` of ``changes``, what differs
-    from the run's own evaluation, :func:`eval_changes`)."""
+    from the run's own evaluation, :func:`eval_changes`). ``tick``: told of each env step."""
     cfg = run.config
     noise = {"pos": 0.0, "vel": 0.0, **(noise or {})}
     num_envs = num_envs or cfg["eval"]["num_envs"]
@@ -180,7 +183,7 @@ def evaluate(
     def noisy(obs):
         return add_observation_noise(obs, task.spec, noise["pos"], noise["vel"], generator)
 
-    result = run_episodes(task, run.act, noisy)
+    result = run_episodes(task, run.act, noisy, tick)
     result.update(
         {
             "name": eval_name(changes),

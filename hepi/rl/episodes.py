@@ -14,6 +14,7 @@ from torch import Tensor, nn
 
 from hepi.graph import Graph
 from hepi.rl.normalize import VecNormalizer
+from hepi.rl.progress import Tick
 
 if TYPE_CHECKING:
     from hepi.tasks.base import BatchedTask
@@ -92,12 +93,16 @@ class EpisodeStats:
 
 @torch.no_grad()
 def run_episodes(
-    task: BatchedTask, act: Callable[[Graph], Tensor], transform: Callable[[Graph], Graph] | None = None
+    task: BatchedTask,
+    act: Callable[[Graph], Tensor],
+    transform: Callable[[Graph], Graph] | None = None,
+    tick: Tick | None = None,
 ) -> dict[str, float]:
     """One episode in each of the task's envs from ``task.reset()`` (fixed scenes), acting with
     ``act`` (a raw observation -> the action [B, *action_shape]: an :class:`Actor`, on frozen
     normalization statistics). ``transform`` maps each raw observation before it (e.g. the
-    observation noise of :mod:`hepi.eval.noise`); None: unchanged.
+    observation noise of :mod:`hepi.eval.noise`); None: unchanged. ``tick("evaluate", t, horizon)``
+    after each step, if given (hepi.rl.progress).
 
     Returns return_mean, return_std (undiscounted, over envs), success_rate (at the episode's
     last step), num_episodes, term/<name>: each raw (unweighted) reward term summed over the
@@ -113,6 +118,8 @@ def run_episodes(
         seen = obs if transform is None else transform(obs)
         obs, reward, terminated, truncated, info = task.step(act(seen))
         episodes.add(reward, info["reward_terms"], torch.full((B,), t == horizon - 1), info["success"])
+        if tick is not None:
+            tick("evaluate", t + 1, horizon)
     if not bool((terminated | truncated).all()):
         raise RuntimeError(f"evaluation ran {horizon} steps but the episode did not end")
     out = episodes.summary()

@@ -24,6 +24,7 @@ from hepi.rl.gaussian import flat, log_prob
 from hepi.rl.losses import Losses, make_objective
 from hepi.rl.networks import Networks
 from hepi.rl.normalize import VecNormalizer
+from hepi.rl.progress import Tick
 from hepi.rl.rollout import Rollout, Samples
 
 if TYPE_CHECKING:
@@ -76,6 +77,7 @@ class Learner:
         self.opt_actor = torch.optim.Adam(networks.policy.parameters(), lr=cfg["lr_actor"], **adam)
         self.opt_critic = torch.optim.Adam(networks.critic.parameters(), lr=cfg["lr_critic"], **adam)
         self.obs = task.reset()  # the observation the next collection starts from
+        self.tick: Tick | None = None  # told of each env step and minibatch (hepi.rl.progress)
 
     @torch.no_grad()
     def collect(self) -> tuple[Samples, dict[str, float]]:
@@ -86,7 +88,8 @@ class Learner:
         episodes = EpisodeStats(task.num_envs, task.dt)
         instabilities = 0
         obs = self.obs
-        for _ in range(cfg["rollout_steps"]):
+        steps = cfg["rollout_steps"]
+        for t in range(steps):
             self.normalizer.update(obs)
             graph = self.actor.observe(obs, cfg["normalizer"]["noise_std"], self.generator)
             mean, std, value = self.executor.forward(graph)
@@ -102,6 +105,8 @@ class Learner:
             rollout.add(graph, action, logp, mean, var, value, scaled, done.to(self.device))
             instabilities += info["instabilities"]
             episodes.add(reward, info["reward_terms"], done, info["success"])
+            if self.tick is not None:
+                self.tick("collect", t + 1, steps)
         self.obs = obs
         last_value = self.networks.value(self.actor.observe(obs))
         samples = rollout.finish(last_value, cfg["gamma"], cfg["lam"])
@@ -121,12 +126,14 @@ class Learner:
                     group["lr"] = lr * (1.0 - fraction_done)
         self.executor.load(samples)
         sums: dict[str, float] = {}
-        count = 0
+        count, steps = 0, cfg["epochs"] * (samples.size // cfg["minibatch_size"])
         for _ in range(cfg["epochs"]):
             for idx in samples.minibatch_indices(cfg["minibatch_size"], self.generator):
                 for k, v in self.minibatch_step(idx, fraction_done, iteration).items():
                     sums[k] = sums.get(k, 0.0) + float(v)
                 count += 1
+                if self.tick is not None:
+                    self.tick("update", count, steps)
         return {f"loss/{k}": v / count for k, v in sums.items()}
 
     def minibatch_step(self, idx: Tensor, fraction_done: float, iteration: int) -> dict[str, Tensor]:

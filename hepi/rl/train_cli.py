@@ -313,11 +313,11 @@ def _best_evaluation(log: list[dict]) -> dict | None:
 
 
 def _evaluation_text(r: dict) -> str:
-    from hepi.rl.trainer import _count
+    from hepi.rl.progress import count
 
     ret = r.get("eval/return_mean")
     return (f"success {r['eval/success_rate']:.0%}, return {'nan' if ret is None else f'{ret:.4g}'} at "
-            f"{_count(r['frames'])} frames (iteration {int(r['iteration'])})")
+            f"{count(r['frames'])} frames (iteration {int(r['iteration'])})")
 
 
 def _as_typed(path: Path) -> str:
@@ -328,13 +328,13 @@ def _as_typed(path: Path) -> str:
 
 def _why_stopped(cfg: DictConfig, last: dict, stopped: str | None) -> str:
     """What ended a run whose last log record is ``last`` (``stopped``: an interruption's words)."""
-    from hepi.rl.trainer import _count
+    from hepi.rl.progress import count
 
-    at = f"at {_count(last['frames'])} of {_count(cfg.total_frames)} frames"
+    at = f"at {count(last['frames'])} of {count(cfg.total_frames)} frames"
     if stopped:
         why = f"{stopped} {at}"
     elif last["frames"] >= cfg.total_frames:
-        why = f"done: total_frames={_count(cfg.total_frames)} reached"
+        why = f"done: total_frames={count(cfg.total_frames)} reached"
     else:
         why = f"stopped by the budget max_minutes={cfg.max_minutes:g} {at}"
     minutes = (last.get("time/wall_s") or 0) / 60

@@ -44,6 +44,7 @@ from hepi.rl.logger import Logger
 from hepi.rl.memory import keep_freed_memory
 from hepi.rl.networks import build_networks
 from hepi.rl.normalize import VecNormalizer
+from hepi.rl.progress import Tick, TrainingProgress, count
 from hepi.rl.rollout import Samples
 from hepi.rl.selection import Finalists, record, rescore, score
 
@@ -121,6 +122,7 @@ class Trainer:
         self.finalists = Finalists(cfg["eval"]["finalists"])
         self._eval_task = None
         self._snapshot: dict | None = None
+        self._tick: Tick | None = None  # while training: the progress of evaluations
 
     # ------------------------------------------------------------------ an iteration's steps
     def collect(self) -> tuple[Samples, dict[str, float]]:
@@ -143,7 +145,7 @@ class Trainer:
         was_training = self.policy.training
         self.policy.eval()
         try:
-            return run_episodes(self._eval_task, self.learner.actor)
+            return run_episodes(self._eval_task, self.learner.actor, tick=self._tick)
         finally:
             self.policy.train(was_training)
 
@@ -245,7 +247,10 @@ class Trainer:
         self._snapshot = self.state_dict()
         self.invocation_wall = 0.0
         scalars: dict[str, float] = {}
-        bar = _Progress(self.show_progress, self.cfg["total_frames"], self.frames)
+        per_iteration = self.cfg["num_envs"] * self.cfg["rollout_steps"]
+        iterations_left = math.ceil(max(0, self.cfg["total_frames"] - self.frames) / per_iteration)
+        bar = TrainingProgress(self.show_progress, self.frames + iterations_left * per_iteration, self.frames)
+        self.learner.tick = self._tick = bar.step
         with _sigterm_interrupts():
             try:
                 while not self._finished():
@@ -274,6 +279,7 @@ class Trainer:
             finally:
                 bar.close()
                 logger.close()
+                self.learner.tick = self._tick = None
         return scalars
 
     def _keep_evaluated(self, scalars: dict[str, float]) -> None:
@@ -333,7 +339,7 @@ class Trainer:
         )
         for i, row in enumerate(rows):
             print(
-                f"  {'*' if i == best else ' '} iteration {row['iteration']:>5} ({_count(row['frames'])} "
+                f"  {'*' if i == best else ' '} iteration {row['iteration']:>5} ({count(row['frames'])} "
                 f"frames): evaluation {row['success_rate']:.0%}, selection {row['final_success_rate']:.0%} "
                 f"return {row['final_return_mean']:.3g}",
                 flush=True,
@@ -380,57 +386,3 @@ class Trainer:
 def _evaluation(scalars: dict[str, float]) -> dict[str, float]:
     """An iteration's evaluation (success_rate, return_mean) from its ``eval/`` scalars."""
     return {k: scalars[f"eval/{k}"] for k in ("success_rate", "return_mean")}
-
-
-def _count(n: int) -> str:
-    """A short frame count: 950, 3.2k, 100.0k, 1.20M."""
-    if n < 1000:
-        return str(n)
-    return f"{n / 1e3:.1f}k" if n < 1_000_000 else f"{n / 1e6:.2f}M"
-
-
-def _describe(scalars: dict[str, float]) -> str:
-    """The progress bar's text, the evaluation first: "eval succ 80% ret -8.12 | train ret -9.34"."""
-    parts = []
-    if "eval/success_rate" in scalars:
-        parts.append(f"eval succ {scalars['eval/success_rate']:.0%} ret {scalars['eval/return_mean']:.3g}")
-    if "train/return_mean" in scalars:
-        parts.append(f"train ret {scalars['train/return_mean']:.3g}")
-    return " | ".join(parts)
-
-
-class _Progress:
-    """A rich progress bar over frames (or nothing), compact enough for 80 columns."""
-
-    def __init__(self, enabled: bool, total: int, done: int) -> None:
-        self.bar = None
-        self.total = total
-        self.latest: dict[str, float] = {}  # the last value of each scalar: evaluations are periodic
-        if enabled:
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-            from rich.table import Column
-
-            text = TextColumn("{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis"))
-            frames = TextColumn("{task.fields[frames]}")
-            self.bar = Progress(
-                TextColumn("[bold]train"), BarColumn(bar_width=12), frames, TimeElapsedColumn(), text
-            )
-            self.bar.start()
-            self.id = self.bar.add_task("", total=total, completed=done, frames=self._frames(done))
-
-    def _frames(self, done: int) -> str:
-        return f"{_count(done)}/{_count(self.total)}"
-
-    def update(self, frames: int, scalars: dict[str, float]) -> None:
-        if self.bar is None:
-            return
-        self.latest.update(scalars)
-        self.bar.update(
-            self.id, completed=frames, frames=self._frames(frames), description=_describe(self.latest)
-        )
-
-    def close(self) -> None:
-        """Stop the bar (again: a no-op)."""
-        if self.bar is not None:
-            self.bar.stop()
-            self.bar = None
