@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 import yaml
@@ -104,6 +105,12 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _stamp(run: str) -> str:
+    """The start time in a run directory's name (``...-20261223-184843...``); "" if none."""
+    found = re.search(r"\d{8}-\d{6}", run)
+    return found.group() if found else ""
+
+
 def latest_preset_runs(rows: list[dict]) -> dict[tuple, list[dict]]:
     """The rows of ``preset=cpu`` runs with the benchmark's task options (no ``task.options.``
     override), the latest run of each seed, per (task, model + algo) in the registry's task order."""
@@ -112,7 +119,7 @@ def latest_preset_runs(rows: list[dict]) -> dict[tuple, list[dict]]:
         how = r.get("command") or ""
         if "preset=cpu" in how.split() and "task.options." not in how:
             key = (r["task"], f"{r['model']} + {r['algo']}", r["seed"])
-            if key not in latest or r["run"].rsplit("-", 2)[-2:] > latest[key]["run"].rsplit("-", 2)[-2:]:
+            if key not in latest or _stamp(r["run"]) > _stamp(latest[key]["run"]):
                 latest[key] = r
     cells: dict[tuple, list[dict]] = {}
     order = {t: i for i, t in enumerate(list_tasks())}

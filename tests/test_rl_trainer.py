@@ -368,3 +368,21 @@ def test_progress_without_a_terminal_reports_a_long_step(monkeypatch):
     assert out.getvalue().splitlines() == [
         "train 0/6.4k", "  ... update 3/80",
         "train 3.2k/6.4k iteration 1 123 frames/s | eval succ 50% ret -2"]
+
+
+class _BudgetInSecondIteration(Trainer):
+    """max_minutes runs out inside the second iteration (a clock-free stand-in for a real budget)."""
+
+    def _finished(self, running_s: float = 0.0) -> bool:
+        return self.iteration >= 1 and running_s > 0
+
+
+def test_a_budget_spent_inside_an_iteration_drops_it(tmp_path, capsys):
+    trainer = _BudgetInSecondIteration(_cfg("eval.every=0"), run_dir=tmp_path, progress=False)
+    trainer.train()
+    assert "ran out in iteration 2: dropped; last.pt holds iteration 1" in capsys.readouterr().out
+    assert [r["iteration"] for r in read_log(tmp_path)] == [1]
+    saved = torch.load(tmp_path / "last.pt", weights_only=True)
+    assert saved["counters"]["iteration"] == trainer.iteration == 1
+    for name, value in trainer.policy.state_dict().items():  # memory is last.pt's, not the partial update's
+        assert torch.equal(value, saved["policy"][name]), name

@@ -48,11 +48,15 @@ from hepi.rl.progress import Tick, TrainingProgress, count
 from hepi.rl.rollout import Samples
 from hepi.rl.selection import Finalists, record, rescore, score
 
-__all__ = ["Terminated", "Trainer", "TrainingDiverged", "how_stopped"]
+__all__ = ["BudgetSpent", "Terminated", "Trainer", "TrainingDiverged", "how_stopped"]
 
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM arrived while training (``kill``, a scheduler's stop): handled as Ctrl-C is."""
+
+
+class BudgetSpent(Exception):
+    """``max_minutes`` ran out inside an iteration (after this invocation's first): it is dropped."""
 
 
 def how_stopped(stop: KeyboardInterrupt) -> tuple[str, int]:
@@ -123,6 +127,8 @@ class Trainer:
         self._eval_task = None
         self._snapshot: dict | None = None
         self._tick: Tick | None = None  # while training: the progress of evaluations
+        self._iteration_start: float | None = None  # perf_counter at the iteration in progress
+        self._first_iteration = 0  # self.iteration when train() began
 
     # ------------------------------------------------------------------ an iteration's steps
     def collect(self) -> tuple[Samples, dict[str, float]]:
@@ -245,16 +251,21 @@ class Trainer:
         logger = Logger(self.run_dir, tensorboard=self.cfg["tensorboard"])
         logger.truncate(self.frames)  # a resumed run rewrites what followed its checkpoint
         self._snapshot = self.state_dict()
-        self.invocation_wall = 0.0
+        self.invocation_wall, self._first_iteration = 0.0, self.iteration
         scalars: dict[str, float] = {}
         per_iteration = self.cfg["num_envs"] * self.cfg["rollout_steps"]
         iterations_left = math.ceil(max(0, self.cfg["total_frames"] - self.frames) / per_iteration)
         bar = TrainingProgress(self.show_progress, self.frames + iterations_left * per_iteration, self.frames)
-        self.learner.tick = self._tick = bar.step
+        self._tick = bar.step
+        self.learner.tick = self._budget_tick
         with _sigterm_interrupts():
             try:
                 while not self._finished():
-                    scalars = self._iteration()
+                    try:
+                        scalars = self._iteration()
+                    except BudgetSpent:
+                        self._drop_iteration(bar)
+                        break
                     logger.log(self.frames, scalars)
                     self._snapshot = self.state_dict()
                     finished = self._finished()
@@ -307,8 +318,12 @@ class Trainer:
         start = time.perf_counter()
         ev, task_cfg = self.cfg["eval"], self.cfg["task"]
         candidates = self.finalists.states(self.run_dir / "finalists")
-        if all(r["iteration"] != self.iteration for r, _ in candidates):
+        evaluated = "eval/success_rate" in scalars  # not so after a dropped iteration
+        if evaluated and all(r["iteration"] != self.iteration for r, _ in candidates):
             candidates.append((record(_evaluation(scalars), self._snapshot["counters"]), self._snapshot))
+        if not candidates:
+            print("selecting best.pt: no evaluated checkpoint; best.pt stays as it is", flush=True)
+            return
         scenes = ev["final_num_envs"]
         print(
             f"selecting best.pt: {len(candidates)} checkpoints, {scenes} scenes each (seed "
@@ -346,6 +361,22 @@ class Trainer:
             )
         print(f"best.pt = iteration {rows[best]['iteration']} ({seconds:.0f} s)", flush=True)
 
+    def _drop_iteration(self, bar: TrainingProgress) -> None:
+        """After BudgetSpent: the state of the last completed iteration, in memory and in last.pt."""
+        self.load_state_dict(self._snapshot)
+        self.save("last", self._snapshot)
+        bar.close()
+        print(f"max_minutes={self.cfg['max_minutes']:g} ran out in iteration {self.iteration + 1}: "
+              f"dropped; last.pt holds iteration {self.iteration}", flush=True)
+
+    def _budget_tick(self, what: str, done: int, total: int) -> None:
+        """The learner's steps: shown, and from this invocation's second iteration on, BudgetSpent
+        once ``max_minutes`` is spent (the iteration in progress is dropped, as Ctrl-C drops it)."""
+        self._tick(what, done, total)
+        if self._iteration_start is not None and self.iteration > self._first_iteration:
+            if self._finished(time.perf_counter() - self._iteration_start):
+                raise BudgetSpent
+
     def _finished(self, running_s: float = 0.0) -> bool:
         """True once total_frames are done or the budget max_minutes (if set) is spent: the
         wall-clock of this invocation's iterations (``invocation_wall``, plus ``running_s`` of the
@@ -356,7 +387,7 @@ class Trainer:
         return self.frames >= self.cfg["total_frames"] or out_of_time
 
     def _iteration(self) -> dict[str, float]:
-        start = time.perf_counter()
+        start = self._iteration_start = time.perf_counter()
         samples, scalars = self.collect()
         t_collect = time.perf_counter() - start
         scalars.update(self.update(samples))
