@@ -130,7 +130,8 @@ class TrainConfig:
     """Env steps of all envs to train for."""
     max_minutes: float | None = field(default=None, metadata={"gt": 0, **RUNTIME})
     """Wall-clock budget of this invocation, training + evaluation (``resume=`` gets it afresh; a
-    resumed sweep job's is its run's, summed over invocations); null: none."""
+    resumed sweep job's is its run's, summed over invocations); null: none. Checked at every env
+    step and minibatch: an iteration it runs out in is dropped (the invocation's first completes)."""
     epochs: int = _positive(5)
     """Passes over each batch."""
     minibatch_size: int = _positive(1000)
