@@ -113,11 +113,11 @@ def _stamp(run: str) -> str:
 
 def latest_preset_runs(rows: list[dict]) -> dict[tuple, list[dict]]:
     """The rows of ``preset=cpu`` runs with the benchmark's task options (no ``task.options.``
-    override), the latest run of each seed, per (task, model + algo) in the registry's task order."""
+    override; a row's ``not_preset`` says why a run no longer is one), the latest run of each seed, per (task, model + algo) in the registry's task order."""
     latest: dict[tuple, dict] = {}
     for r in rows:
         how = r.get("command") or ""
-        if "preset=cpu" in how.split() and "task.options." not in how:
+        if "preset=cpu" in how.split() and "task.options." not in how and not r.get("not_preset"):
             key = (r["task"], f"{r['model']} + {r['algo']}", r["seed"])
             if key not in latest or _stamp(r["run"]) > _stamp(latest[key]["run"]):
                 latest[key] = r

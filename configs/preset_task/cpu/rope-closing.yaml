@@ -4,6 +4,7 @@ rollout_steps: 200
 total_frames: 400000
 max_minutes: 90
 minibatch_size: 200
+epochs: 3              # 1.38x frames/s over 5, and 70% in fewer frames in 2 of 3 seeds (RESULTS)
 processes: 2           # updates, collection and evaluation over both cores: 1.39x frames/s alone (RESULTS)
 max_grad_norm: 1.0
 eval:

@@ -1,0 +1,7 @@
+- preset=cpu
+- task=rope-closing
+- model=hepi
+- algo=trpl
+- seed=0
+- processes=1
+- max_minutes=80

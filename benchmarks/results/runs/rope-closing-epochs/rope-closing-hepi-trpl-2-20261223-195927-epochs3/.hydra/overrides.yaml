@@ -1,0 +1,8 @@
+- preset=cpu
+- task=rope-closing
+- model=hepi
+- algo=trpl
+- seed=2
+- processes=1
+- epochs=3
+- max_minutes=80
