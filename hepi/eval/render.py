@@ -32,6 +32,7 @@ import torch  # noqa: E402
 import hepi  # noqa: E402
 from hepi.eval.evaluate import open_run  # noqa: E402
 from hepi.rl.checkpoint import CHECKPOINTS  # noqa: E402
+from hepi.rl.progress import step_bar  # noqa: E402
 
 # default camera per task dimension (a task may set RENDER_CAMERA):
 # (distance m, elevation deg, azimuth deg, lookat)
@@ -86,8 +87,6 @@ def render_rollout(
     Returns one uint8 frame [rows * height, cols * width, 3] per state: the first obs and the
     state after every env step but an episode's last (whose state the auto-reset replaces).
     """
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
     _use_egl()
     num_render = min(num_render, task.num_envs)
     models = [task.batch.get_model(i) for i in range(num_render)]
@@ -106,17 +105,15 @@ def render_rollout(
 
     obs = task.reset()
     frames = [snapshot()]
-    bar = Progress(TextColumn("[bold]render"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
-                   TimeRemainingColumn(), disable=not progress)
+    total = episodes * task.HORIZON
     try:
-        with bar:
-            job = bar.add_task("", total=episodes * task.HORIZON)
-            for _ in range(episodes):
+        with step_bar("render", progress) as tick:
+            for episode in range(episodes):
                 for step in range(task.HORIZON):
                     obs, *_ = task.step(policy(obs))
                     if step < task.HORIZON - 1:  # the last step's obs is already the next episode's
                         frames.append(snapshot())
-                    bar.advance(job)
+                    tick("", episode * task.HORIZON + step + 1, total)
     finally:
         for r in renderers:
             r.close()
