@@ -3,6 +3,7 @@ missing run directories and corrupt checkpoints, and what a new user sees of `he
 budget on resume, log, progress bar, Ctrl-C) and `hepi render`; the packaging of the configs."""
 
 import random
+import re
 import shlex
 import shutil
 import subprocess
@@ -281,6 +282,19 @@ def test_progress_bar_shows_eval_success_at_80_columns(monkeypatch, capsys):
     bar.close()
     last = capsys.readouterr().out.split("\r")[-1]
     assert "eval succ 80%" in last and "1.21M/2.00M" in last
+
+
+def test_progress_bar_keeps_its_columns_when_the_step_text_is_long(monkeypatch, capsys):
+    monkeypatch.setenv("COLUMNS", "80")
+    monkeypatch.setenv("FORCE_COLOR", "1")
+    bar = TrainingProgress(True, total=100_000, done=0)
+    bar.update(12_800, {"train/return_mean": -123.4, "eval/return_mean": -110.6, "eval/success_rate": 0.8})
+    bar.step("collect", 39, 100)
+    bar.close()
+    last = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", capsys.readouterr().out.split("\r")[-1]).rstrip("\n")
+    assert last.startswith("train ") and "12.8k/100.0k" in last and re.search(r"\d:\d\d:\d\d", last)
+    assert "collect 39/100 | eval succ 80%" in last and last.rstrip().endswith("\u2026")
+    assert max(len(line) for line in last.splitlines()) <= 80
 
 
 def test_render_shows_progress(tmp_path, capsys):

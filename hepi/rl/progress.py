@@ -17,6 +17,8 @@ from typing import TextIO
 
 Tick = Callable[[str, int, int], None]  # (what, done, total), e.g. ("collect", 40, 200)
 QUIET_S = 60.0  # without a terminal: the longest a step goes unreported
+# the bar's fixed columns: "train", the bar, frames (up to "100.0k/100.0k"), elapsed time
+FIXED_WIDTHS = (5, 12, 13, 7)
 
 
 def count(n: int) -> str:
@@ -57,17 +59,25 @@ class TrainingProgress:
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
         from rich.table import Column
 
-        text = TextColumn("{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis"))
-        frames = TextColumn("{task.fields[frames]}")
+        def fixed(width: int) -> dict:
+            return {"table_column": Column(no_wrap=True, min_width=width)}
+
+        label, bar, frames, elapsed = FIXED_WIDTHS
         self.bar = Progress(
-            TextColumn("[bold]train"), BarColumn(bar_width=12), frames, TimeElapsedColumn(), text,
-            console=console,
+            TextColumn("[bold]train", **fixed(label)), BarColumn(bar_width=bar, **fixed(bar)),
+            TextColumn("{task.fields[frames]}", **fixed(frames)), TimeElapsedColumn(**fixed(elapsed)),
+            TextColumn("{task.description}", table_column=Column(no_wrap=True)), console=console,
         )
         self.bar.start()
         self.id = self.bar.add_task("", total=total, completed=done, frames=self._frames())
 
     def _frames(self) -> str:
         return f"{count(self.done)}/{count(self.total)}"
+
+    def _fit(self, text: str) -> str:
+        """The text cut to the width the fixed columns leave (rich would squeeze them instead)."""
+        room = self.bar.console.width - sum(FIXED_WIDTHS) - len(FIXED_WIDTHS)
+        return text if len(text) <= room else text[: max(0, room - 1)] + "\u2026"
 
     def _print(self, line: str) -> None:
         print(line, file=self.stream, flush=True)
@@ -78,7 +88,7 @@ class TrainingProgress:
         now = f"{what} {done}/{total}"
         if self.bar is not None:
             latest = describe(self.latest)
-            self.bar.update(self.id, description=f"{now} | {latest}" if latest else now)
+            self.bar.update(self.id, description=self._fit(f"{now} | {latest}" if latest else now))
         elif self.plain and time.monotonic() - self.last_line > QUIET_S:
             self._print(f"  ... {now}")
 
@@ -88,7 +98,7 @@ class TrainingProgress:
         self.latest.update(scalars)
         if self.bar is not None:
             text = describe(self.latest)
-            self.bar.update(self.id, completed=frames, frames=self._frames(), description=text)
+            self.bar.update(self.id, completed=frames, frames=self._frames(), description=self._fit(text))
         elif self.plain:
             self._print(f"train {self._frames()} iteration {int(scalars.get('iteration', 0))} "
                         f"{scalars.get('time/fps', 0.0):.0f} frames/s | {describe(self.latest)}")
