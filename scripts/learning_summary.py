@@ -25,6 +25,7 @@ import yaml
 from omegaconf import OmegaConf
 
 from hepi.rl.logger import read_log
+from hepi.rl.progress import count
 from hepi.tasks.registry import list_tasks, task_class
 
 DEFAULT_OUT = Path(__file__).parents[1] / "benchmarks" / "results" / "learning.json"
@@ -113,7 +114,8 @@ def _stamp(run: str) -> str:
 
 def latest_preset_runs(rows: list[dict]) -> dict[tuple, list[dict]]:
     """The rows of ``preset=cpu`` runs with the benchmark's task options (no ``task.options.``
-    override; a row's ``not_preset`` says why a run no longer is one), the latest run of each seed, per (task, model + algo) in the registry's task order."""
+    override; a row's ``not_preset`` says why a run no longer is one), the latest run of each seed,
+    per (task, model + algo) in the registry's task order."""
     latest: dict[tuple, dict] = {}
     for r in rows:
         how = r.get("command") or ""
@@ -130,16 +132,17 @@ def latest_preset_runs(rows: list[dict]) -> dict[tuple, list[dict]]:
 
 def readme_table(rows: list[dict]) -> str:
     """The README's summary: per task and method, each seed's best.pt success on the final
-    evaluation's scenes (``hepi eval``) and the budgets, from the rows of :func:`latest_preset_runs`."""
-    lines = ["| task | method | seeds | best.pt success per seed (scenes) | budget (min) |",
-             "|---|---|---|---|---|"]
+    evaluation's scenes (``hepi eval``) and each seed's frames and wall-clock minutes (a frame budget's
+    ``max_minutes`` is only a cap), from the rows of :func:`latest_preset_runs`."""
+    lines = ["| task | method | seeds | best.pt success per seed (scenes) "
+             "| frames, wall-clock min per seed |", "|---|---|---|---|---|"]
     for (task, method), rs in latest_preset_runs(rows).items():
         finals = [r.get("final_eval") for r in rs]
         success = ", ".join("-" if f is None else f"{f['success_rate']:.3f}" for f in finals)
         scenes = sorted({f["num_episodes"] for f in finals if f})
-        budgets = ", ".join(sorted({f"{r['max_minutes']:g}" for r in rs}, key=float))
+        spent = ", ".join(f"{count(r['frames'])} in {r['wall_minutes']:.0f}" for r in rs)
         scenes = ", ".join(map(str, scenes))
-        lines.append(f"| {task} | {method} | {len(rs)} | {success} ({scenes}) | {budgets} |")
+        lines.append(f"| {task} | {method} | {len(rs)} | {success} ({scenes}) | {spent} |")
     return "\n".join(lines)
 
 

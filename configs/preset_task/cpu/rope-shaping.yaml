@@ -7,6 +7,7 @@ rollout_steps: 200
 total_frames: 400000
 max_minutes: 90
 minibatch_size: 200
+epochs: 3              # 1.63x frames/s over 5, the same 200-scene return and shape error at 192k frames (RESULTS)
 processes: 2           # updates, collection and evaluation over both cores: 1.39x frames/s alone (RESULTS)
 max_grad_norm: 1.0
 reward_scale: 0.001

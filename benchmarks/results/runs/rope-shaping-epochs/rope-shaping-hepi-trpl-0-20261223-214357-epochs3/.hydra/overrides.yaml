@@ -1,0 +1,9 @@
+- preset=cpu
+- task=rope-shaping
+- model=hepi
+- algo=trpl
+- seed=0
+- epochs=3
+- processes=1
+- total_frames=192000
+- max_minutes=400
