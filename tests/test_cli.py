@@ -16,6 +16,7 @@ import setuptools
 import torch
 
 from hepi import bench, cli
+from hepi.eval import evaluate, render, report
 from hepi.rl import checkpoint, train_cli
 from hepi.rl.logger import read_log
 from hepi.rl.progress import TrainingProgress
@@ -45,6 +46,15 @@ def test_bench_lists_and_rejects(capsys):
     assert "networks" in capsys.readouterr().out
     assert cli.main(["bench", "nope"]) == 2
     assert "unknown benchmark 'nope'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("module", [evaluate, report, render], ids=["eval", "report", "render"])
+def test_every_option_of_a_command_says_what_it_does(module):
+    parser = module._parser()
+    silent = [a.dest for a in parser._actions if not a.help]
+    assert not silent, f"{parser.prog}: options without help: {silent}"
+    assert parser.description and "``" not in parser.description  # a sentence, not a docstring's markup
+    parser.format_help()  # every help string formats (a bare % would raise here)
 
 
 def test_every_benchmark_script_exists_and_takes_out_where_listed():

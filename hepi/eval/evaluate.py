@@ -45,11 +45,15 @@ def open_run(prog: str, run_dir: Path, which: str) -> PolicyCheckpoint | None:
     return run
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``hepi eval <run dir>``: evaluate the run's best (or last) checkpoint -> eval-<...>.json."""
-    parser = argparse.ArgumentParser(prog="hepi eval", description=__doc__.split("\n\n")[0])
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--checkpoint", default="best", choices=CHECKPOINTS)
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hepi eval",
+        description="evaluate a training run's policy (its mean action) on fixed scenes; writes "
+                    "<run dir>/eval.json, or eval-<what differs>.json for changed options or noise",
+    )
+    parser.add_argument("run_dir", type=Path, help="a run directory written by hepi train")
+    parser.add_argument("--checkpoint", default="best", choices=CHECKPOINTS,
+                        help="best.pt (the best evaluation in training; the default) or last.pt")
     parser.add_argument("--num-envs", type=int, default=None, help="scenes (default: the run's eval size)")
     parser.add_argument("--seed", type=int, default=None, help="scene seed (default: the run's eval seed)")
     parser.add_argument(
@@ -72,6 +76,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="KEY=STD",
         help="observation noise before normalization: pos=STD (m) and/or vel=STD (m/s)",
     )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``hepi eval <run dir>``: evaluate the run's best (or last) checkpoint -> eval-<...>.json."""
+    parser = _parser()
     args = parser.parse_args(argv)
     run = open_run("hepi eval", args.run_dir, args.checkpoint)
     if run is None:

@@ -142,7 +142,9 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hepi render", description="render task rollouts to MP4",
                                      epilog=TIMING)
     parser.add_argument("--task", help=f"one of {', '.join(hepi.list_tasks())} (not with --run)")
-    parser.add_argument("--policy", default="scripted", choices=POLICIES)
+    parser.add_argument("--policy", default="scripted", choices=POLICIES,
+                        help="scripted: the task's scripted controller (the default); random: uniform "
+                             "actions in [-1, 1] (not with --run)")
     parser.add_argument("--run", type=Path, default=None, help="render this training run's policy")
     parser.add_argument("--checkpoint", default="best", choices=CHECKPOINTS,
                         help="best falls back to last when the run has no best.pt")
@@ -151,10 +153,10 @@ def _parser() -> argparse.ArgumentParser:
                              "<run>/render-<checkpoint>.mp4 with --run)")
     parser.add_argument("--num-envs", type=int, default=4,
                         help="envs drawn side by side (the time grows with it)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--episodes", type=int, default=1)
-    parser.add_argument("--width", type=int, default=320)
-    parser.add_argument("--height", type=int, default=240)
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (default: 0)")
+    parser.add_argument("--episodes", type=int, default=1, help="episodes one after another (default: 1)")
+    parser.add_argument("--width", type=int, default=320, help="each env's view, pixels wide (default: 320)")
+    parser.add_argument("--height", type=int, default=240, help="each env's view, pixels high (default: 240)")
     parser.add_argument("--frames-dir", type=Path, default=None, help="also write every 10th frame as PNG")
     return parser
 

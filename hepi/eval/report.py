@@ -505,17 +505,26 @@ def _index(out: Path, paths: list[Path], runs: list[dict], skipped: int, files: 
     return out / "index.md"
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``hepi report PATH ... --out DIR``: tables and figures over the runs in PATHs."""
-    parser = argparse.ArgumentParser(prog="hepi report", description=__doc__.split("\n\n")[0])
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hepi report",
+        description="the paper's tables and figures over runs: IQM with 95% stratified-bootstrap CIs "
+                    "per task and method, learning curves with bands, bars; index.md lists them",
+    )
     parser.add_argument("paths", nargs="+", type=Path, help="run directories or sweep directories")
-    parser.add_argument("--out", type=Path, default=Path("report"))
+    parser.add_argument("--out", type=Path, default=Path("report"),
+                        help="output directory (default: report/)")
     parser.add_argument("--reps", type=int, default=2000, help="bootstrap replicates")
     parser.add_argument("--x", choices=["frames", "time"], default="frames", help="x axis of the curves")
     parser.add_argument("--final", default="eval.json",
                         help="evaluation file of the final scores (default eval.json; runs without it: "
                              "their last training evaluation; log: always the last training evaluation)")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``hepi report PATH ... --out DIR``: tables and figures over the runs in PATHs."""
+    args = _parser().parse_args(argv)
     dirs = find_runs(args.paths)
     if not dirs:
         print(f"hepi report: no run directory (config.yaml and log.jsonl, written by hepi train) in "
