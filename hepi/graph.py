@@ -22,6 +22,8 @@ from torch import Tensor
 
 EDGE_TYPES = ("obj->obj", "act->act", "obj->act")
 KNN_BLOCK = 1 << 18  # squared distances per block of knn (1 MiB of float32)
+KNN_TREE_NODES = 256  # knn of CPU tensors with this many nodes per sample or more: a k-d tree
+GROUP_OBJ_NODES = 256  # by_obj_count groups samples from this many object nodes (padded) on
 
 
 @dataclass
@@ -137,13 +139,56 @@ def stack_graphs(graphs: list[Graph]) -> Graph:
     return Graph(cat_nodes("obj"), cat_nodes("act"), cat_nodes("critic"), edges)
 
 
+def by_obj_count(fn: Callable[[Graph], Tensor], graph: Graph, min_nodes: int | None = None) -> Tensor:
+    """``fn(graph)`` [B, ...] computed per group of samples with one count of real object nodes, each
+    group's object nodes cut to that count: the padding of the largest shape is not computed.
+
+    Exact for any ``fn`` that ignores padded object nodes (every policy here masks them), when
+    every sample's real object nodes come first (the tasks' layout); otherwise, and below
+    ``min_nodes`` object nodes (default ``GROUP_OBJ_NODES``: where one call costs less than one
+    per group), ``fn(graph)``. The loop runs over groups (the shapes of a batch), not samples.
+    """
+    mask = graph.obj.mask
+    N = mask.shape[1]
+    min_nodes = GROUP_OBJ_NODES if min_nodes is None else min_nodes
+    counts = mask.sum(1)  # [B]
+    prefix = torch.arange(N, device=mask.device)[None, :] < counts[:, None]
+    if N < min_nodes or not torch.equal(mask, prefix) or bool((counts == N).all()):
+        return fn(graph)
+    out = None
+    obj = graph.obj
+    for n in counts.unique().tolist():
+        idx = (counts == n).nonzero().squeeze(1)
+        edges = {k: None if v is None else v[idx] for k, v in graph.edges.items()}
+        if edges.get("obj->obj") is not None:
+            edges["obj->obj"] = edges["obj->obj"][:, :n]  # real rows: their neighbours are real, < n
+        part = Graph(NodeSet(obj.pos[idx, :n], obj.vec[idx, :n], obj.scalar[idx, :n], obj.mask[idx, :n]),
+                     graph.act.index(idx), graph.critic.index(idx), edges)
+        y = fn(part)
+        if out is None:
+            out = y.new_empty(len(counts), *y.shape[1:])
+        out[idx] = y
+    return out
+
+
 def knn(pos: Tensor, mask: Tensor, k: int) -> Tensor:
     """k nearest neighbours within each sample, self excluded, padded nodes never chosen.
 
     pos: [B, N, 3], mask: [B, N] bool -> [B, N, k] long. Rows of padded nodes (and surplus
     neighbours when a sample has fewer than k + 1 real nodes) point at the node itself.
-    Squared distances (exact differences) are computed in blocks of about ``KNN_BLOCK`` entries
-    (whole samples, or rows of one sample when N is large): no [B, N, N] tensor is made.
+    CPU tensors with at least ``KNN_TREE_NODES`` nodes per sample query a k-d tree
+    (:func:`knn_tree`, O(N log N) per sample: the high-resolution keypoints of every noisy
+    evaluation step), the rest compute distances in blocks (:func:`knn_blocks`).
+    """
+    if pos.device.type == "cpu" and pos.shape[1] >= KNN_TREE_NODES:
+        return knn_tree(pos, mask, k)
+    return knn_blocks(pos, mask, k)
+
+
+def knn_blocks(pos: Tensor, mask: Tensor, k: int) -> Tensor:
+    """:func:`knn` (the same contract) by squared distances (exact differences) in blocks of about
+    ``KNN_BLOCK`` entries (whole samples, or rows of one sample when N is large): no [B, N, N]
+    tensor is made. pos: [B, N, 3], mask: [B, N] bool -> [B, N, k] long.
     """
     B, N, _ = pos.shape
     k_eff = min(k, N - 1)
@@ -168,3 +213,34 @@ def knn(pos: Tensor, mask: Tensor, k: int) -> Tensor:
             d[s, r], idx[s, r] = dist, nearest
     idx = torch.where(torch.isinf(d) | ~mask[:, :, None], own[..., :k_eff], idx)
     return torch.cat([idx, own[..., k_eff:]], dim=-1) if k_eff < k else idx
+
+
+def knn_tree(pos: Tensor, mask: Tensor, k: int) -> Tensor:
+    """:func:`knn` (the same contract) by one k-d tree (scipy's cKDTree, float64) over every sample's
+    real nodes, the samples set apart along a fourth axis by more than any distance within one, and
+    queries bounded below that gap: no neighbour crosses samples, and none is padding.
+
+    pos: [B, N, 3] (CPU), mask: [B, N] bool -> [B, N, k] long.
+    """
+    from scipy.spatial import cKDTree
+
+    B, N, _ = pos.shape
+    own = torch.arange(N)[None, :, None].expand(B, N, k).clone()
+    sample, node = mask.nonzero(as_tuple=True)  # the real nodes, [M] each
+    k_eff = min(k, N - 1)
+    if len(node) < 2 or k_eff < 1:
+        return own
+    xyz = pos[sample, node].detach().double()  # [M, 3]
+    gap = 2.0 * float((xyz.amax(0) - xyz.amin(0)).norm()) + 1.0  # > twice any distance in a sample
+    points = torch.cat([xyz, gap * sample[:, None].double()], dim=1).numpy()  # [M, 4]
+    _, j = cKDTree(points).query(points, k=k_eff + 1, distance_upper_bound=gap / 2,
+                                 workers=torch.get_num_threads())
+    j = torch.from_numpy(j.reshape(len(node), k_eff + 1))  # [M, k_eff + 1]; M where none is left
+    # drop each query's own point (first if it is there: duplicates may sort before it)
+    is_self = j == torch.arange(len(node))[:, None]
+    keep = torch.sort(is_self.to(torch.uint8), dim=1, stable=True).indices[:, :k_eff]
+    j = j.gather(1, keep)
+    found = j < len(node)
+    neighbour = torch.where(found, node[j.clamp(max=len(node) - 1)], node[:, None])  # [M, k_eff]
+    own[sample, node, :k_eff] = neighbour
+    return own

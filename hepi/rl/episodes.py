@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import torch
 from torch import Tensor, nn
 
-from hepi.graph import Graph
+from hepi.graph import Graph, by_obj_count
 from hepi.rl.normalize import VecNormalizer
 from hepi.rl.progress import Tick
 
@@ -44,8 +44,9 @@ class Actor:
 
     @torch.no_grad()
     def __call__(self, obs: Graph) -> Tensor:
-        """The mean action [B, *action_shape] (float32, CPU) of a raw observation."""
-        return self.mean(self.observe(obs)).float().cpu()
+        """The mean action [B, *action_shape] (float32, CPU) of a raw observation (computed per
+        object-node count where the object nodes are many: :func:`hepi.graph.by_obj_count`)."""
+        return by_obj_count(self.mean, self.observe(obs)).float().cpu()
 
 
 class EpisodeStats:
