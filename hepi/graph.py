@@ -150,21 +150,20 @@ def by_obj_count(fn: Callable[[Graph], Tensor], graph: Graph, min_nodes: int | N
     """
     mask = graph.obj.mask
     N = mask.shape[1]
-    min_nodes = GROUP_OBJ_NODES if min_nodes is None else min_nodes
+    if N < (GROUP_OBJ_NODES if min_nodes is None else min_nodes):  # the common case: nothing to count
+        return fn(graph)
     counts = mask.sum(1)  # [B]
     prefix = torch.arange(N, device=mask.device)[None, :] < counts[:, None]
-    if N < min_nodes or not torch.equal(mask, prefix) or bool((counts == N).all()):
+    if not torch.equal(mask, prefix) or bool((counts == N).all()):
         return fn(graph)
     out = None
-    obj = graph.obj
     for n in counts.unique().tolist():
         idx = (counts == n).nonzero().squeeze(1)
         edges = {k: None if v is None else v[idx] for k, v in graph.edges.items()}
         if edges.get("obj->obj") is not None:
             edges["obj->obj"] = edges["obj->obj"][:, :n]  # real rows: their neighbours are real, < n
-        part = Graph(NodeSet(obj.pos[idx, :n], obj.vec[idx, :n], obj.scalar[idx, :n], obj.mask[idx, :n]),
-                     graph.act.index(idx), graph.critic.index(idx), edges)
-        y = fn(part)
+        obj = _nodes_apply(graph.obj, lambda t, idx=idx, n=n: t[idx, :n])  # copies only the real nodes
+        y = fn(Graph(obj, graph.act.index(idx), graph.critic.index(idx), edges))
         if out is None:
             out = y.new_empty(len(counts), *y.shape[1:])
         out[idx] = y
