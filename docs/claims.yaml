@@ -1,0 +1,100 @@
+# The paper's claims and where this benchmark measures them. `python scripts/claims.py` turns them,
+# with the committed `hepi report` outputs (`report`: a folder of docs/media/experiments/, its
+# final.csv or generalization.csv), into the table of docs/RESULTS.md ("The paper's claims");
+# `--readme` into the README's. A claim without `compare` is not measured yet: `status` says why.
+#
+# Per claim: claim (the paper's words), short (the README's), experiment, command, and either
+# report + compare, or status. compare: the pairs the claim is about, each {task, a, b, relation}
+# with a and b methods as the report names them ("hepi + trpl") and relation "greater" (a above b)
+# or "similar"; `where` picks rows by other columns (generalization: "trained on"), `label` names
+# such a group (default: the task and `where`). table /
+# metric: the report's file and column (default final / success). note: what our setting differs
+# in, measured (RESULTS.md's other sections give the numbers); short_note: the README's.
+
+- claim: '"HEPi and EMPN perform similarly on the 2D tasks"'
+  short: HEPi and EMPN similar on the 2D tasks
+  experiment: '`main` on rigid-sliding (320k frames) and rope-closing (160k)'
+  command: hepi train -m experiment=main scale=cpu
+  report: main-cpu
+  compare:
+    - {task: rigid-sliding, a: hepi + trpl, b: empn + trpl, relation: similar}
+    - {task: rope-closing, a: hepi + trpl, b: empn + trpl, relation: similar}
+
+- claim: on rope-closing "the Transformer exhibits poor generalization"
+  short: the Transformer behind HEPi on rope-closing
+  experiment: the same
+  command: hepi train -m experiment=main scale=cpu
+  report: main-cpu
+  compare:
+    - {task: rope-closing, a: hepi + trpl, b: transformer + trpl, relation: greater}
+  note: one Transformer seed at 0, two at 0.75 and 1.0
+
+- claim: on rigid-sliding "HEPi and Transformer policies perform comparably"
+  short: HEPi and the Transformer comparable on sliding
+  experiment: the same
+  command: hepi train -m experiment=main scale=cpu
+  report: main-cpu
+  compare:
+    - {task: rigid-sliding, a: hepi + trpl, b: transformer + trpl, relation: similar}
+  note: at 320k frames (the paper trains 20M) the Transformer has not learned the turn; at 2M frames
+    it had not either (Learning)
+  short_note: the Transformer at 320k frames (the paper's 20M)
+
+- claim: on rigid-insertion, HEPi and the Transformer "comparably"; EMPN "gets stuck in local optima"
+  short: on insertion EMPN stalls, HEPi and the Transformer comparable
+  experiment: '`main` on rigid-insertion (960k frames, last evaluation on 50 scenes)'
+  command: hepi train -m experiment=main scale=cpu task=rigid-insertion
+  report: main-cpu-rigid-insertion
+  compare:
+    - {task: rigid-insertion, a: hepi + trpl, b: empn + trpl, relation: greater}
+    - {task: rigid-insertion, a: hepi + trpl, b: transformer + trpl, relation: similar}
+  note: per seed HEPi 0.66, 0.14, 0.00 and EMPN 0.80, 0.00, 0.84; the Transformer never inserts in
+    960k frames (the paper trains 20M); on seed 1 neither equivariant model gets past the turn
+  short_note: the Transformer never inserts in 960k frames
+
+- claim: on cloth-hanging "HEPi shows a significant advantage, outperforming both baselines"
+  short: on cloth-hanging HEPi ahead of both baselines
+  experiment: '`main` on cloth-hanging (400k frames; last.pt on 200 scenes)'
+  command: hepi train -m experiment=main scale=cpu task=cloth-hanging
+  status: 'running, 2 of 9 runs of 400k frames done (HEPi about 60 frames/s in one process, EMPN
+    about the same, the Transformer about 2x): seed 0 last.pt on 200 scenes HEPi 0.330, Transformer
+    0.115'
+
+- claim: '"PPO struggles ... TRPL provides more stability" (cloth-hanging)'
+  short: TRPL ahead of PPO on cloth-hanging
+  experiment: '`algo` on cloth-hanging'
+  command: hepi train -m experiment=algo scale=cpu task=cloth-hanging model=hepi
+  status: not measured (HEPi with PPO, 6 runs of 400k frames beside the `main` runs' TRPL)
+
+- claim: '"HEPi maintains high performance across resolutions with only mild degradation at higher
+    noise levels" (rigid-pushing)'
+  short: HEPi robust to noise and resolution (pushing)
+  experiment: '`robustness`'
+  command: hepi train -m experiment=robustness scale=cpu
+  status: 'not measured: 3 runs of 1.6M frames, and one high-resolution evaluation of 50 scenes costs
+    190 s on a loaded core (1226 real nodes per shape on average, 1972 padded; the policy 90% of it;
+    356 s before the k-d tree kNN and the per-count policy call, docs/EXPERIMENTS.md), 20 of them per
+    run'
+
+- claim: '"HEPi generalizes better than the Transformer" (rigid-sliding)'
+  short: HEPi generalizes to unseen shapes better than the Transformer (sliding)
+  experiment: '`generalization` on rigid-sliding (unseen shapes, best.pt on 50 scenes)'
+  command: hepi train -m experiment=generalization scale=cpu
+  report: generalization-cpu
+  table: generalization
+  metric: success (unseen)
+  compare:
+    - {task: rigid-sliding, where: {trained on: "[plus]"}, label: "1 training shape", a: hepi + trpl,
+       b: transformer + trpl, relation: greater}
+    - {task: rigid-sliding, where: {trained on: "[plus,star]"}, label: "2", a: hepi + trpl,
+       b: transformer + trpl, relation: greater}
+    - {task: rigid-sliding, where: {trained on: "[plus,star,pentagon]"}, label: "3", a: hepi + trpl,
+       b: transformer + trpl, relation: greater}
+  note: the Transformer does not learn its training shapes either (0.05-0.11)
+  short_note: the Transformer does not learn its training shapes either
+
+- claim: the same on rigid-insertion
+  short: the same on insertion
+  experiment: '`generalization` on rigid-insertion'
+  command: hepi train -m experiment=generalization scale=cpu task=rigid-insertion
+  status: not run

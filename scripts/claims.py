@@ -1,0 +1,162 @@
+"""The paper's claims against our measurements: the tables of docs/RESULTS.md and the README.
+
+    python scripts/claims.py            # docs/RESULTS.md's table ("The paper's claims")
+    python scripts/claims.py --readme   # the README's short one
+
+Reads docs/claims.yaml (each claim, its experiment and the pairs of methods it compares) and the
+committed `hepi report` tables it names (docs/media/experiments/<report>/final.csv or
+generalization.csv: IQM over seeds and its 95% stratified-bootstrap CI per cell). A pair's verdict:
+
+- relation "greater" (the paper: a above b): **agree** when a's CI lies above b's, **disagree**
+  when below; otherwise **not significant**, with the direction of the point estimates;
+- relation "similar": **agree** when each IQM lies inside the other's CI, **disagree** when the CIs
+  are apart, otherwise **not significant**.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).parents[1]
+CLAIMS = ROOT / "docs" / "claims.yaml"
+REPORTS = ROOT / "docs" / "media" / "experiments"
+NAMES = {"hepi": "HEPi", "empn": "EMPN", "transformer": "Transformer", "gnn": "GNN",
+         "heterognn": "HeteroGNN", "trpl": "TRPL", "ppo": "PPO"}
+
+
+@dataclass(frozen=True)
+class Score:
+    """One cell of a report: the IQM over seeds and its 95% CI."""
+
+    iqm: float
+    low: float
+    high: float
+    seeds: int
+
+    def text(self, digits: int) -> str:
+        return f"{self.iqm:.{digits}f} [{self.low:.{digits}f}, {self.high:.{digits}f}]"
+
+
+def verdict(a: Score, b: Score, relation: str) -> str:
+    """The verdict of one pair (the module's rule)."""
+    if relation == "greater":
+        if a.low > b.high:
+            return "agree"
+        if b.low > a.high:
+            return "disagree"
+        way = "the paper's direction" if a.iqm > b.iqm else "opposite direction" if a.iqm < b.iqm else "equal"
+        return f"not significant ({way})"
+    if relation == "similar":
+        if a.low <= b.iqm <= a.high and b.low <= a.iqm <= b.high:
+            return "agree"
+        return "disagree" if a.low > b.high or b.low > a.high else "not significant"
+    raise ValueError(f"relation: expected 'greater' or 'similar', got {relation!r}")
+
+
+def method_name(method: str) -> str:
+    """ "hepi + trpl" -> "HEPi" (TRPL is every claim's default), "hepi + ppo" -> "HEPi + PPO"."""
+    model, algo = (NAMES.get(p, p) for p in method.split(" + ", 1))
+    return model if algo == "TRPL" else f"{model} + {algo}"
+
+
+def read_report(report: str, table: str) -> list[dict]:
+    path = REPORTS / report / f"{table}.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path.relative_to(ROOT)}: no such report table (hepi report ... --out "
+                                f"docs/media/experiments/{report})")
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def score(rows: list[dict], task: str, method: str, metric: str, where: dict) -> Score:
+    """The one report row of ``task`` / ``method`` (and ``where``'s columns)."""
+    found = [r for r in rows if r["task"] == task and r["method"] == method
+             and all(r[k] == v for k, v in where.items())]
+    if len(found) != 1:
+        raise ValueError(f"{task} / {method} {where or ''}: {len(found)} report rows, expected 1")
+    r = found[0]
+    return Score(float(r[metric]), float(r[f"{metric}_low"]), float(r[f"{metric}_high"]), int(r["seeds"]))
+
+
+@dataclass
+class Measured:
+    """A claim's scores per group (task and `where`) and its pairs' verdicts."""
+
+    groups: dict[str, dict[str, Score]]
+    verdicts: list[tuple[str, str]]  # (pair, verdict)
+
+    def scores(self, digits: int) -> str:
+        parts = [f"{group}: " + ", ".join(f"{method_name(m)} {s.text(digits)}" for m, s in cell.items())
+                 for group, cell in self.groups.items()]
+        seeds = sorted({s.seeds for cell in self.groups.values() for s in cell.values()})
+        return "; ".join(parts) + f" ({'/'.join(map(str, seeds))} seeds)"
+
+    def verdict(self) -> str:
+        found = list(dict.fromkeys(v for _, v in self.verdicts))
+        if len(found) == 1:
+            return found[0]
+        return "; ".join(f"{pair}: {v}" for pair, v in self.verdicts)
+
+
+def measure(claim: dict) -> Measured:
+    rows = read_report(claim["report"], claim.get("table", "final"))
+    metric = claim.get("metric", "success")
+    groups: dict[str, dict[str, Score]] = {}
+    verdicts = []
+    for pair in claim["compare"]:
+        where = pair.get("where", {})
+        group = pair.get("label") or pair["task"] + "".join(f", {k} {v}" for k, v in where.items())
+        cell = groups.setdefault(group, {})
+        for m in (pair["a"], pair["b"]):
+            cell[m] = score(rows, pair["task"], m, metric, where)
+        name = f"{method_name(pair['a'])} vs {method_name(pair['b'])}"
+        if len(claim["compare"]) > 1 and len({p["task"] for p in claim["compare"]}) > 1:
+            name = f"{group}: {name}"
+        verdicts.append((name, verdict(cell[pair["a"]], cell[pair["b"]], pair["relation"])))
+    return Measured(groups, verdicts)
+
+
+def results_table(claims: list[dict]) -> str:
+    lines = ["| the paper's claim (section 5) | experiment, command | ours: IQM success [95% CI] | verdict |",
+             "|---|---|---|---|"]
+    for c in claims:
+        how = f"{c['experiment']}: `{c['command']}`"
+        if "compare" in c:
+            m = measure(c)
+            ours, said = m.scores(3), m.verdict() + (f"; {c['note']}" if c.get("note") else "")
+        else:
+            ours, said = c["status"], "-"
+        lines.append(f"| {c['claim']} | {how} | {ours} | {said} |")
+    return "\n".join(lines)
+
+
+def readme_table(claims: list[dict]) -> str:
+    lines = ["| claim | ours | verdict |", "|---|---|---|"]
+    for c in claims:
+        if "compare" not in c:
+            continue
+        m = measure(c)
+        said = m.verdict() + (f"; {c['short_note']}" if c.get("short_note") else "")
+        lines.append(f"| {c['short']} | {m.scores(2)} | {said} |")
+    return "\n".join(lines)
+
+
+def load(path: Path = CLAIMS) -> list[dict]:
+    return yaml.safe_load(path.read_text())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--readme", action="store_true", help="Print the README's table instead.")
+    args = parser.parse_args()
+    claims = load()
+    print(readme_table(claims) if args.readme else results_table(claims))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,55 @@
+"""scripts/claims.py: the verdict rule, and the claims tables of the docs made from the committed reports."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).parents[1] / "scripts" / "claims.py"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("claims", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["claims"] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+claims = _script()
+S = claims.Score
+
+
+@pytest.mark.parametrize("a, b, relation, expected", [
+    (S(0.9, 0.8, 1.0, 3), S(0.2, 0.0, 0.5, 3), "greater", "agree"),
+    (S(0.2, 0.0, 0.5, 3), S(0.9, 0.8, 1.0, 3), "greater", "disagree"),
+    (S(0.6, 0.3, 0.9, 3), S(0.4, 0.1, 0.7, 3), "greater", "not significant (the paper's direction)"),
+    (S(0.3, 0.0, 0.7, 3), S(0.5, 0.0, 0.8, 3), "greater", "not significant (opposite direction)"),
+    (S(0.5, 0.5, 0.5, 3), S(0.5, 0.5, 0.5, 3), "greater", "not significant (equal)"),
+    (S(0.98, 0.94, 1.0, 3), S(0.97, 0.9, 1.0, 3), "similar", "agree"),
+    (S(1.0, 1.0, 1.0, 3), S(0.05, 0.0, 0.14, 3), "similar", "disagree"),
+    (S(0.27, 0.0, 0.66, 3), S(0.0, 0.0, 0.0, 3), "similar", "not significant"),  # CIs touch, IQMs apart
+])
+def test_a_pairs_verdict_follows_the_rule(a, b, relation, expected):
+    assert claims.verdict(a, b, relation) == expected
+
+
+def test_an_unknown_relation_and_a_missing_report_row_are_named():
+    with pytest.raises(ValueError, match="relation: expected"):
+        claims.verdict(S(1, 1, 1, 1), S(1, 1, 1, 1), "better")
+    rows = [{"task": "rigid-sliding", "method": "hepi + trpl", "success": "1", "success_low": "1",
+             "success_high": "1", "seeds": "3"}]
+    assert claims.score(rows, "rigid-sliding", "hepi + trpl", "success", {}) == S(1.0, 1.0, 1.0, 3)
+    with pytest.raises(ValueError, match="rope-closing / hepi \\+ trpl.*0 report rows"):
+        claims.score(rows, "rope-closing", "hepi + trpl", "success", {})
+
+
+def test_the_docs_hold_the_claims_tables_of_the_committed_reports():
+    every = claims.load()
+    assert all(("compare" in c) != ("status" in c) for c in every), "each claim: compare or status"
+    root = SCRIPT.parents[1]
+    assert claims.results_table(every) in (root / "docs" / "RESULTS.md").read_text(), \
+        "RESULTS.md's claims table is stale: paste `python scripts/claims.py`"
+    assert claims.readme_table(every) in (root / "README.md").read_text(), \
+        "README's claims table is stale: paste `python scripts/claims.py --readme`"
