@@ -3,7 +3,7 @@
 import numpy as np
 
 import hepi
-from hepi.eval.render import main, make_policy, render_rollout
+from hepi.eval.render import SUCCESS_RGB, main, make_policy, render_rollout
 
 
 def test_render_rollout_frames_show_object_and_ghost():
@@ -39,3 +39,25 @@ def test_render_without_a_scripted_controller_says_which_tasks_have_one(tmp_path
     assert err.count("\n") == 1 and "no scripted controller for rope-shaping" in err
     assert "cloth-hanging" in err and "rigid-sliding" in err and "--policy random" in err
     assert not out.exists()
+
+
+def test_a_green_border_marks_an_env_exactly_while_its_success_test_holds():
+    def rollout(**kwargs):
+        task = hepi.make("rigid-sliding", 2, seed=0, shapes=("plus",))
+        return task, render_rollout(task, make_policy(task, "scripted"), num_render=2, width=96,
+                                    height=64, **kwargs)
+
+    task, frames = rollout()
+    replay = hepi.make("rigid-sliding", 2, seed=0, shapes=("plus",))  # the same scenes and controller
+    policy, obs = make_policy(replay, "scripted"), replay.reset()
+    success = [replay.success()]
+    for _ in range(replay.HORIZON - 1):
+        obs, *_ = replay.step(policy(obs))
+        success.append(replay.success())
+    success = np.array(success)  # [frames, envs]: the state each frame shows
+    assert not success[0].any() and success[-1].any()  # the scripted controller gets there
+    corners = np.array([[f[0, 96 * i] for i in range(2)] for f in frames])  # each tile's top-left pixel
+    bordered = (corners == SUCCESS_RGB).all(axis=-1)
+    np.testing.assert_array_equal(bordered, success)
+    _, plain = rollout(success_border=False)
+    assert not any((f[0, 0] == SUCCESS_RGB).all() or (f[0, 96] == SUCCESS_RGB).all() for f in plain)

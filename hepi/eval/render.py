@@ -8,7 +8,8 @@ Without ``--out`` the video goes to ``videos/<task>-<policy>.mp4`` (ignored by g
 ``--run`` into the run directory (``render-<checkpoint>.mp4``).
 
 The first few envs of the batch are drawn side by side (a 2 x 2 grid for four); the target
-pose is the translucent green ghost of the object. :func:`render_rollout` takes any
+pose is the translucent green ghost of the object. A green border marks an env while the task's
+success test holds (``--plain``: none). :func:`render_rollout` takes any
 ``policy(obs) -> action`` (e.g. a trained policy's mean) and returns the frames.
 """
 
@@ -39,6 +40,7 @@ from hepi.rl.progress import step_bar  # noqa: E402
 CAMERAS = {2: (2.8, -75.0, 90.0, (0.0, 0.0, 0.0)), 3: (3.0, -30.0, 135.0, (0.0, 0.0, 0.3))}
 POLICIES = ("random", "scripted")
 FORMATS = (".mp4", ".gif")  # what --out can be
+SUCCESS_RGB = (0, 200, 0)  # the border of an env whose success test holds
 VIDEOS = Path("videos")  # --task's default folder (the repository's .gitignore lists /videos/)
 TIMING = ("rendering costs about 0.15 s per env step and env drawn on a 2-core CPU (rope-closing, "
           "200 steps, 4 envs: about 2 min; --num-envs 1: about 30 s); a bar shows the steps left")
@@ -72,6 +74,11 @@ def _tile(images: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(grid, axis=0)
 
 
+def mark_success(image: np.ndarray, width: int) -> None:
+    """Paint a ``width``-pixel border of SUCCESS_RGB around ``image`` [H, W, 3] (in place)."""
+    image[:width], image[-width:], image[:, :width], image[:, -width:] = (SUCCESS_RGB,) * 4
+
+
 def render_rollout(
     task,
     policy: Callable[[object], torch.Tensor],
@@ -80,9 +87,11 @@ def render_rollout(
     width: int = 320,
     height: int = 240,
     progress: bool = False,
+    success_border: bool = True,
 ) -> list[np.ndarray]:
     """Roll ``policy`` out for ``episodes`` episodes and render the first ``num_render`` envs
-    (with a progress bar over the env steps if ``progress``).
+    (with a progress bar over the env steps if ``progress``; a green border on an env while
+    ``task.success()`` holds if ``success_border``).
 
     Returns one uint8 frame [rows * height, cols * width, 3] per state: the first obs and the
     state after every env step but an episode's last (whose state the auto-reset replaces).
@@ -94,13 +103,18 @@ def render_rollout(
     data = [mujoco.MjData(m) for m in models]
     cam = _camera(task)
 
+    border = max(2, min(width, height) // 40)
+
     def snapshot() -> np.ndarray:
         images = []
+        success = task.success() if success_border else np.zeros(task.num_envs, bool)
         for i, (m, d, r) in enumerate(zip(models, data, renderers, strict=True)):
             task.batch.get_data(i, d)
             mujoco.mj_forward(m, d)
             r.update_scene(d, camera=cam)
             images.append(r.render().copy())
+            if success[i]:
+                mark_success(images[-1], border)
         return _tile(images)
 
     obs = task.reset()
@@ -158,6 +172,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--width", type=int, default=320, help="each env's view, pixels wide (default: 320)")
     parser.add_argument("--height", type=int, default=240, help="each env's view, pixels high (default: 240)")
     parser.add_argument("--frames-dir", type=Path, default=None, help="also write every 10th frame as PNG")
+    parser.add_argument("--plain", action="store_true",
+                        help="no green border on an env while its success test holds")
     return parser
 
 
@@ -215,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         out = args.out or VIDEOS / f"{args.task}-{args.policy}.mp4"
     frames = render_rollout(task, policy, args.episodes, args.num_envs, args.width, args.height,
-                            progress=True)
+                            progress=True, success_border=not args.plain)
     fps = _write_video(out, frames, task.dt)
     if args.frames_dir is not None:
         import imageio.v2 as imageio
