@@ -115,7 +115,7 @@ def measure(claim: dict) -> Measured:
         for m in (pair["a"], pair["b"]):
             cell[m] = score(rows, pair["task"], m, metric, where)
         name = f"{method_name(pair['a'])} vs {method_name(pair['b'])}"
-        if len(claim["compare"]) > 1 and len({p["task"] for p in claim["compare"]}) > 1:
+        if len({p["task"] for p in claim["compare"]}) > 1:  # pairs on several tasks: say which
             name = f"{group}: {name}"
         verdicts.append((name, verdict(cell[pair["a"]], cell[pair["b"]], pair["relation"])))
     return Measured(groups, verdicts)

@@ -44,10 +44,10 @@ def test_render_without_a_scripted_controller_says_which_tasks_have_one(tmp_path
 def test_a_green_border_marks_an_env_exactly_while_its_success_test_holds():
     def rollout(**kwargs):
         task = hepi.make("rigid-sliding", 2, seed=0, shapes=("plus",))
-        return task, render_rollout(task, make_policy(task, "scripted"), num_render=2, width=96,
-                                    height=64, **kwargs)
+        return render_rollout(task, make_policy(task, "scripted"), num_render=2, width=96, height=64,
+                              **kwargs)
 
-    task, frames = rollout()
+    frames = rollout()
     replay = hepi.make("rigid-sliding", 2, seed=0, shapes=("plus",))  # the same scenes and controller
     policy, obs = make_policy(replay, "scripted"), replay.reset()
     success = [replay.success()]
@@ -59,5 +59,5 @@ def test_a_green_border_marks_an_env_exactly_while_its_success_test_holds():
     corners = np.array([[f[0, 96 * i] for i in range(2)] for f in frames])  # each tile's top-left pixel
     bordered = (corners == SUCCESS_RGB).all(axis=-1)
     np.testing.assert_array_equal(bordered, success)
-    _, plain = rollout(success_border=False)
+    plain = rollout(success_border=False)
     assert not any((f[0, 0] == SUCCESS_RGB).all() or (f[0, 96] == SUCCESS_RGB).all() for f in plain)
