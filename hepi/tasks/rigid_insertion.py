@@ -56,6 +56,7 @@ class RigidInsertion(RigidSliding):
     ACT_VEC = ("pos", "vel", "ang_vel", "lever")
     ACT_SCALAR = ()
     REWARD_WEIGHTS = {"goal": (-0.8, -4.0), "rot": (-2.0, -4.0), "z": (-0.4, -0.4)}
+    RENDER_CAMERA = (2.8, -50.0, 135.0, (0.0, 0.0, 0.1))  # video: the plate and the start box in view
 
     def hole_pieces(self, shape):
         return shape.hole_pieces(HOLE_CLEARANCE, HOLE_HALF_SIZE)
