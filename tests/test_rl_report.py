@@ -278,3 +278,8 @@ def test_a_curve_of_one_evaluation_is_drawn_as_a_point(tmp_path, monkeypatch):
         [line.get_marker() for ax in fig.axes for line in ax.lines]) or save(fig, path))
     report.plot_curves(report.cells_of([report.load_run(run)]), tmp_path, reps=10)
     assert markers and all(m == ["o"] for m in markers)
+
+
+def test_frames_ticks_are_short():
+    assert [report.frames_tick(v) for v in (0, 500, 16000, 250000, 1.5e6, 2e7)] == \
+        ["0", "500", "16k", "250k", "1.5M", "20M"]

@@ -272,6 +272,13 @@ def plot_bars(entries: list[dict], out: Path, name: str) -> list[Path]:
     return written
 
 
+def frames_tick(frames: float) -> str:
+    """A frames axis label: 0, 250k, 1.5M (matplotlib's plain 250000 labels overlap)."""
+    if abs(frames) >= 1e6:
+        return f"{frames / 1e6:g}M"
+    return f"{frames / 1e3:g}k" if abs(frames) >= 1e3 else f"{frames:g}"
+
+
 def shared_points(runs: list[dict], metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The evaluations every run made at the same frame count (runs cut off by a wall-clock budget
     evaluate last at frames of their own) -> frames [P], minutes [seeds, P], values [seeds, P]."""
@@ -303,6 +310,8 @@ def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames",
                 if len(ys) > 1:
                     ax.fill_between(xs, *bootstrap_band(ys, reps=reps), alpha=0.2)
             ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
+            if x == "frames":
+                ax.xaxis.set_major_formatter(lambda v, _: frames_tick(v))
             ax.set_ylabel(f"evaluation {m} (IQM, 95% CI)")
             ax.set_title(task)
             ax.grid(alpha=0.3)
