@@ -56,9 +56,10 @@
   short: on cloth-hanging HEPi ahead of both baselines
   experiment: '`main` on cloth-hanging (400k frames; last.pt on 200 scenes)'
   command: hepi train -m experiment=main scale=cpu task=cloth-hanging
-  status: 'running, 6 of 9 runs of 400k frames done (one process beside a second job: HEPi 139-149,
+  status: 'running, 7 of 9 runs of 400k frames done (one process beside a second job: HEPi 124-149,
     EMPN 163-164, the Transformer 69-71 min per run; `hepi report`: docs/media/experiments/main-cpu-cloth-hanging):
-    last.pt on 200 scenes HEPi 0.330 and 0.110 (seeds 0, 1), EMPN 0.285 and 0.045 (seeds 0, 1), Transformer 0.115 and 0.045 (seeds 0, 1)'
+    last.pt on 200 scenes HEPi 0.330, 0.110 and 0.260 (IQM 0.233 [0.110, 0.330]), EMPN 0.285 and 0.045 (seeds 0, 1),
+    Transformer 0.115 and 0.045 (seeds 0, 1)'
 
 - claim: '"PPO struggles ... TRPL provides more stability" (cloth-hanging)'
   short: TRPL ahead of PPO on cloth-hanging
