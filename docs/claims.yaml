@@ -56,16 +56,23 @@
   short: on cloth-hanging HEPi ahead of both baselines
   experiment: '`main` on cloth-hanging (400k frames; last.pt on 200 scenes)'
   command: hepi train -m experiment=main scale=cpu task=cloth-hanging
-  status: 'running, 7 of 9 runs of 400k frames done (one process beside a second job: HEPi 124-149,
-    EMPN 163-164, the Transformer 69-71 min per run; `hepi report`: docs/media/experiments/main-cpu-cloth-hanging):
-    last.pt on 200 scenes HEPi 0.330, 0.110 and 0.260 (IQM 0.233 [0.110, 0.330]), EMPN 0.285 and 0.045 (seeds 0, 1),
-    Transformer 0.115 and 0.045 (seeds 0, 1)'
+  report: main-cpu-cloth-hanging
+  compare:
+    - {task: cloth-hanging, a: hepi + trpl, b: empn + trpl, relation: greater}
+    - {task: cloth-hanging, a: hepi + trpl, b: transformer + trpl, relation: greater}
+  note: 'per seed HEPi 0.330, 0.110, 0.260, EMPN 0.285, 0.045, 0.185 and the Transformer 0.115, 0.045,
+    0.070 (last.pt on the 20 held-out holes: HEPi 0.280, 0.105, 0.215, EMPN 0.255, 0.085, 0.200, the
+    Transformer 0.125, 0.055, 0.035); 400k frames per run, the paper''s 5M, with the CPU
+    preset of each model (ori_dim 8 / hidden 32 for HEPi and EMPN, the paper''s 16 / 64)'
+  short_note: 400k frames per run (the paper's 5M)
 
 - claim: '"PPO struggles ... TRPL provides more stability" (cloth-hanging)'
   short: TRPL ahead of PPO on cloth-hanging
   experiment: '`algo` on cloth-hanging'
   command: hepi train -m experiment=algo scale=cpu task=cloth-hanging model=hepi
-  status: not measured (HEPi with PPO, 6 runs of 400k frames beside the `main` runs' TRPL)
+  status: 'running: HEPi with PPO at clip 0.1, 0.2, 0.3 and 0.5 (seed 0) to 200k frames, the two with
+    the highest evaluation return (the paper''s rule) then to 400k and on seeds 1 and 2, beside the `main`
+    runs'' TRPL'
 
 - claim: '"HEPi maintains high performance across resolutions with only mild degradation at higher
     noise levels" (rigid-pushing)'
