@@ -70,9 +70,9 @@
   short: TRPL ahead of PPO on cloth-hanging
   experiment: '`algo` on cloth-hanging'
   command: hepi train -m experiment=algo scale=cpu task=cloth-hanging model=hepi
-  status: 'running: HEPi with PPO at clip 0.1, 0.2, 0.3 and 0.5 (seed 0) to 200k frames, the two with
-    the highest evaluation return (the paper''s rule) then to 400k and on seeds 1 and 2, beside the `main`
-    runs'' TRPL'
+  status: 'running: HEPi with PPO at clip 0.1, 0.2, 0.3 and 0.5 (seed 0, 200k frames) reached a best
+    evaluation return of -0.704, -0.734, -0.755 and -0.750 (16 scenes each); the two highest (the paper''s
+    rule), clip 0.1 and 0.2, now train on seeds 0-2 to 400k frames beside the `main` runs'' TRPL'
 
 - claim: '"HEPi maintains high performance across resolutions with only mild degradation at higher
     noise levels" (rigid-pushing)'
