@@ -119,7 +119,20 @@ def _sweep(tmp_path, launcher: str) -> Path:
     sweep = tmp_path / "main-smoke"
     jobs = [json.loads(line) for line in (sweep / "jobs.jsonl").read_text().splitlines()]
     assert len(jobs) == 4 and {j["exit_code"] for j in jobs} == {0}
+    assert len({j["invocation"] for j in jobs}) == 1 and jobs[0]["invocation"]  # set in each job's process
     return sweep
+
+
+def test_a_sweep_exit_code_is_its_own_jobs_not_a_concurrent_invocations(tmp_path, monkeypatch):
+    # two `hepi train -m` on one sweep directory at once: each counts only the jobs it launched
+    jobs = tmp_path / "jobs.jsonl"
+    jobs.write_text(json.dumps({"run_dir": "old", "exit_code": 1, "invocation": "mine"}) + "\n")
+    monkeypatch.setattr(train_cli.SweepJobs, "sweep", {"dir": tmp_path, "offset": jobs.stat().st_size,
+                                                        "invocation": "mine"})
+    for invocation, code in (("mine", 0), ("other", 143), ("mine", 130), ("other", 1)):
+        monkeypatch.setenv(train_cli.INVOCATION_ENV, invocation)
+        train_cli._record_job(tmp_path, f"run-{code}", code)
+    assert train_cli._sweep_codes() == [0, 130]
 
 
 @pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])

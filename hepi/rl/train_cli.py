@@ -19,8 +19,9 @@ Ctrl-C or SIGTERM saves last.pt and prints the resume command (exit code 130 / 1
 run says what stopped it, its best evaluation, where best.pt and last.pt are and what to run next.
 A misspelt key, task or model is refused in one line naming the closest valid ones (hepi.rl.overrides);
 ``-m ... --cfg job`` prints the config of the sweep's first job.
-Each job's exit code goes to <sweep dir>/jobs.jsonl, so the command's exit code covers jobs that
-ran in other processes (hydra/launcher=joblib, submitit_local, submitit_slurm).
+Each job's exit code goes to <sweep dir>/jobs.jsonl with its invocation's id, so the command's exit
+code covers jobs that ran in other processes (hydra/launcher=joblib, submitit_local, submitit_slurm)
+and no job of another invocation on the same sweep directory (two terminals, one per seed).
 """
 
 from __future__ import annotations
@@ -28,10 +29,12 @@ from __future__ import annotations
 import importlib.util
 import json
 import logging
+import os
 import shlex
 import shutil
 import sys
 import textwrap
+import uuid
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -65,7 +68,8 @@ UNNAMED_KEYS = RESUME_KEYS + config.keys_with_role("selector")
 LAUNCHERS = {"basic": None, "joblib": "hydra_plugins.hydra_joblib_launcher",
              "submitit_local": "hydra_plugins.hydra_submitit_launcher",
              "submitit_slurm": "hydra_plugins.hydra_submitit_launcher"}
-JOBS_FILE = "jobs.jsonl"  # in a sweep directory: one line per job run, {"run_dir", "exit_code"}
+JOBS_FILE = "jobs.jsonl"  # in a sweep directory: one line per job run, {"run_dir", "exit_code", "invocation"}
+INVOCATION_ENV = "HEPI_SWEEP_INVOCATION"  # the id of one `hepi train -m`, in its jobs' environment
 _STAMP = datetime.now().strftime("%Y%m%d-%H%M%S")
 _log = logging.getLogger("hepi.train")
 _log.addHandler(logging.NullHandler())  # no handler of Hydra's (a removed run dir): no second print
@@ -448,24 +452,29 @@ class SweepJobs(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         path = Path(config.hydra.sweep.dir) / JOBS_FILE
-        SweepJobs.sweep.update(dir=path.parent, offset=path.stat().st_size if path.is_file() else 0)
+        SweepJobs.sweep.update(dir=path.parent, offset=path.stat().st_size if path.is_file() else 0,
+                               invocation=config.hydra.job.env_set.get(INVOCATION_ENV))
 
 
 def _record_job(sweep_dir: Path, run_dir: str, code: int) -> None:
-    """Append a job's exit code to its sweep's jobs.jsonl (one short line: atomic with O_APPEND)."""
+    """Append a job's exit code to its sweep's jobs.jsonl (one short line: atomic with O_APPEND),
+    with the id of the invocation that launched it."""
     sweep_dir.mkdir(parents=True, exist_ok=True)
+    line = {"run_dir": str(run_dir), "exit_code": code, "invocation": os.environ.get(INVOCATION_ENV)}
     with (sweep_dir / JOBS_FILE).open("a") as f:
-        f.write(json.dumps({"run_dir": str(run_dir), "exit_code": code}) + "\n")
+        f.write(json.dumps(line) + "\n")
 
 
 def _sweep_codes() -> list[int]:
-    """The exit codes the jobs of this invocation's sweep recorded."""
+    """The exit codes this invocation's jobs recorded (not those of another invocation running a
+    sweep into the same directory at the same time)."""
     path = SweepJobs.sweep["dir"] / JOBS_FILE
     if not path.is_file():
         return []
     with path.open() as f:
         f.seek(SweepJobs.sweep["offset"])
-        return [json.loads(line)["exit_code"] for line in f if line.strip()]
+        jobs = [json.loads(line) for line in f if line.strip()]
+    return [j["exit_code"] for j in jobs if j.get("invocation") == SweepJobs.sweep["invocation"]]
 
 
 def _first_job_argv(argv: list[str], overrides: list[str]) -> list[str]:
@@ -493,6 +502,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if _is_multirun(argv) and ({"--cfg", "-c"} & set(argv)):
         argv = _first_job_argv(argv, overrides)
+    if _is_multirun(argv):  # the id each job records with its exit code (Hydra sets it in the job)
+        argv = [*argv, f"++hydra.job.env_set.{INVOCATION_ENV}={uuid.uuid4().hex}"]
     store = ConfigStore.instance()
     store.store(group="hydra/help", name="hepi", node={"app_name": "hepi train", "header": "", "footer": "",
                                                        "template": _help_template()})
