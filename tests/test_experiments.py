@@ -126,9 +126,9 @@ def _sweep(tmp_path, launcher: str) -> Path:
 def test_a_sweep_exit_code_is_its_own_jobs_not_a_concurrent_invocations(tmp_path, monkeypatch):
     # two `hepi train -m` on one sweep directory at once: each counts only the jobs it launched
     jobs = tmp_path / "jobs.jsonl"
-    jobs.write_text(json.dumps({"run_dir": "old", "exit_code": 1, "invocation": "mine"}) + "\n")
-    monkeypatch.setattr(train_cli.SweepJobs, "sweep", {"dir": tmp_path, "offset": jobs.stat().st_size,
-                                                        "invocation": "mine"})
+    jobs.write_text(json.dumps({"run_dir": "old", "exit_code": 1, "invocation": "earlier"}) + "\n"
+                    + json.dumps({"run_dir": "older", "exit_code": 2}) + "\n")  # before invocation ids
+    monkeypatch.setattr(train_cli.SweepJobs, "sweep", {"dir": tmp_path, "invocation": "mine"})
     for invocation, code in (("mine", 0), ("other", 143), ("mine", 130), ("other", 1)):
         monkeypatch.setenv(train_cli.INVOCATION_ENV, invocation)
         train_cli._record_job(tmp_path, f"run-{code}", code)

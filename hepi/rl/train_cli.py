@@ -451,8 +451,7 @@ class SweepJobs(Callback):
     sweep: dict[str, Any] = {}
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        path = Path(config.hydra.sweep.dir) / JOBS_FILE
-        SweepJobs.sweep.update(dir=path.parent, offset=path.stat().st_size if path.is_file() else 0,
+        SweepJobs.sweep.update(dir=Path(config.hydra.sweep.dir),
                                invocation=config.hydra.job.env_set.get(INVOCATION_ENV))
 
 
@@ -466,14 +465,12 @@ def _record_job(sweep_dir: Path, run_dir: str, code: int) -> None:
 
 
 def _sweep_codes() -> list[int]:
-    """The exit codes this invocation's jobs recorded (not those of another invocation running a
-    sweep into the same directory at the same time)."""
+    """The exit codes this invocation's jobs recorded (not those of an earlier invocation, nor of
+    another one sweeping into the same directory at the same time)."""
     path = SweepJobs.sweep["dir"] / JOBS_FILE
     if not path.is_file():
         return []
-    with path.open() as f:
-        f.seek(SweepJobs.sweep["offset"])
-        jobs = [json.loads(line) for line in f if line.strip()]
+    jobs = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     return [j["exit_code"] for j in jobs if j.get("invocation") == SweepJobs.sweep["invocation"]]
 
 
