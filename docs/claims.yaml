@@ -73,7 +73,8 @@
   status: 'running: HEPi with PPO at clip 0.1, 0.2, 0.3 and 0.5 (seed 0, 200k frames) reached a best
     evaluation return of -0.704, -0.734, -0.755 and -0.750 (16 scenes each); the two highest (the paper''s
     rule), clip 0.1 and 0.2, go on to 400k frames on seeds 0-2 beside the `main` runs'' TRPL (last.pt on 200
-    scenes, seed 0: clip 0.1 0.420, clip 0.2 0.235, TRPL 0.330; seeds 1 and 2 of PPO running)'
+    scenes: clip 0.1 0.420 and 0.120, clip 0.2 0.235 and 0.095, TRPL 0.330 and 0.110 on seeds 0 and 1;
+    seed 2 of PPO running)'
 
 - claim: '"HEPi maintains high performance across resolutions with only mild degradation at higher
     noise levels" (rigid-pushing)'
