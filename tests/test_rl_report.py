@@ -228,8 +228,8 @@ def test_curves_pair_the_evaluations_every_seed_made():
     """A seed cut off by its budget evaluates last at frames of its own: the curve keeps the frame
     counts all seeds share, each seed's value at them (not the n-th evaluation of each)."""
     def run(frames, values):
-        curve = np.array([frames, values], dtype=float).T
-        return {"curve": {"return": curve}, "minutes": np.array(frames, dtype=float) / 1000}
+        curve = np.array([frames, values, np.array(frames) / 1000], dtype=float).T
+        return {"curve": {"return": curve}}
 
     runs = [run([1000, 2000, 3000, 3400], [1, 2, 3, 4]), run([1000, 2000, 2600], [5, 6, 7]),
             run([1000, 2000, 3000], [8, 9, 10])]
@@ -269,6 +269,41 @@ def test_heat_map_colour_ticks_differ(values):
     assert low <= min(values) and high >= max(values) and high > low
     ticks = np.linspace(low, high, 5)
     assert len({fmt % t for t in ticks}) == 5  # five colorbar ticks, five labels
+
+
+def test_log_curves_draw_a_training_quantity_per_method(tmp_path, monkeypatch, capsys):
+    """--log-curves KEY: a curve of a log.jsonl quantity per method, the IQM over seeds at the
+    frames every seed logged it; a key no run logged is named with the keys there are."""
+    runs = tmp_path / "sweep"
+    runs.mkdir()
+    entropy = {"hepi": [[1.0, 2.0], [3.0, 4.0], [5.0, 9.0]], "transformer": [[0.5, 0.5]]}
+    for model, per_seed in entropy.items():
+        for seed, values in enumerate(per_seed):
+            run = _fake_run(runs, "rigid-sliding", model, seed, [(-3.0, 0.2)])
+            log = Logger(run, tensorboard=False)  # appends to the run's log.jsonl
+            for i, v in enumerate(values):
+                log.log(500 * (i + 1), {"loss/entropy": v})
+            log.close()
+    drawn, save = {}, report._save
+
+    def keep_lines(fig, path):
+        drawn[path.name] = [(line.get_label(), line.get_ydata().tolist())
+                            for ax in fig.axes for line in ax.lines]
+        return save(fig, path)
+
+    monkeypatch.setattr(report, "_save", keep_lines)
+    out = tmp_path / "report"
+    assert report.main([str(runs), "--out", str(out), "--reps", "10", "--final", "log",
+                        "--log-curves", "loss/entropy"]) == 0
+    assert (out / "curves-rigid-sliding-loss-entropy.png").is_file()
+    lines = dict(drawn["curves-rigid-sliding-loss-entropy"])
+    # three seeds: the IQM of 3 scores is their mean (the 25% cut rounds down to none per side)
+    assert lines["hepi + trpl (3 seeds)"] == pytest.approx([3.0, 5.0])
+    assert lines["transformer + trpl (1 seeds)"] == pytest.approx([0.5, 0.5])
+    capsys.readouterr()
+    assert report.main([str(runs), "--out", str(out), "--reps", "10", "--log-curves", "loss/kl"]) == 2
+    err = capsys.readouterr().err
+    assert "--log-curves loss/kl: no run's log.jsonl has it" in err and "loss/entropy" in err
 
 
 def test_a_curve_of_one_evaluation_is_drawn_as_a_point(tmp_path, monkeypatch):

@@ -13,7 +13,8 @@ naming the runs left out.
 Writes into ``--out``: final.{md,csv} (IQM and 95% stratified-bootstrap CIs per cell, the runs'
 median frames and how many have not finished training),
 overall.{md,csv} (per method over tasks), final-{return,success}.{png,pdf} (bars),
-curves-<task>-{return,success}.{png,pdf} (IQM learning curves with 95% bands), and where the runs
+curves-<task>-{return,success}.{png,pdf} (IQM learning curves with 95% bands; ``--log-curves KEY``
+adds curves-<task>-<KEY>.{png,pdf} of a training-log quantity, loss/entropy say), and where the runs
 have such evaluations generalization.{md,csv,png} (unseen shapes) and robustness.{md,csv} with
 robustness-<cell>.{png,pdf} (noise x resolution heat maps); summary.json; index.md linking them.
 """
@@ -26,6 +27,7 @@ import json
 import os
 import sys
 from collections import defaultdict
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -72,10 +74,18 @@ def _plain(value: Any) -> Any:
     return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
 
 
-def load_run(run_dir: Path, final: str = "eval.json") -> dict | None:
-    """The run's identity, evaluation curve, final scores (from the evaluation file ``final`` if
-    it has one, else - or with ``final="log"`` - its last training evaluation) and every evaluation
-    file; None if the run has no evaluation at all."""
+def _curve(records: list[dict], key: str) -> np.ndarray:
+    """Rows [frames, value, wall-clock minutes] of the log records that have ``key``: [P, 3]."""
+    rows = [[r["frames"], r[key], r.get("time/wall_s", np.nan) / 60]
+            for r in records if r.get(key) is not None]
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def load_run(run_dir: Path, final: str = "eval.json", log_keys: Sequence[str] = ()) -> dict | None:
+    """The run's identity, curves (the evaluation metrics, and the training-log quantities
+    ``log_keys``), final scores (from the evaluation file ``final`` if it has one, else - or with
+    ``final="log"`` - its last training evaluation) and every evaluation file; None if the run has
+    no evaluation at all."""
     cfg = OmegaConf.load(run_dir / "config.yaml")
     log = read_log(run_dir)
     records = [r for r in log if r.get("eval/return_mean") is not None]
@@ -89,14 +99,14 @@ def load_run(run_dir: Path, final: str = "eval.json") -> dict | None:
     else:
         options = task_class(cfg.task.id).resolve_options(**task_opts)
     options = {k: list(v) if isinstance(v, tuple) else v for k, v in options.items()}
-    curve = {m: np.array([[r["frames"], r[f"eval/{k}"]] for r in records]).reshape(-1, 2)
-             for m, k in METRICS.items()}
+    curve = {m: _curve(records, f"eval/{k}") for m, k in METRICS.items()}
+    curve.update({key: _curve(log, key) for key in log_keys})
     if final != "log" and final in evals:
         e = evals[final]
         scores = {m: float(e[k]) for m, k in METRICS.items()}
         source = f"{final} ({Path(e['checkpoint']).name}, {e['num_episodes']} scenes)"
     else:
-        scores = {m: float(c[-1, 1]) for m, c in curve.items()}
+        scores = {m: float(curve[m][-1, 1]) for m in METRICS}
         n = records[-1].get("eval/num_episodes")
         source = f"last training evaluation in log.jsonl (final policy, {int(n) if n else '?'} scenes)"
     cell_keys = list(OmegaConf.select(cfg, "experiment.cell", default=None) or [])
@@ -107,7 +117,7 @@ def load_run(run_dir: Path, final: str = "eval.json") -> dict | None:
             "options": options, "model_options": model_options,
             "algo_cfg": _plain(cfg.algo),
             "experiment": OmegaConf.select(cfg, "experiment.name", default=None),
-            "curve": curve, "minutes": np.array([r.get("time/wall_s", np.nan) / 60 for r in records]),
+            "curve": curve,
             "final": scores, "source": source, "evals": evals, **_progress(cfg, log)}
 
 
@@ -281,24 +291,25 @@ def frames_tick(frames: float) -> str:
 
 def shared_points(runs: list[dict], metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The evaluations every run made at the same frame count (runs cut off by a wall-clock budget
-    evaluate last at frames of their own) -> frames [P], minutes [seeds, P], values [seeds, P]."""
-    curves = [(r["curve"][metric], r["minutes"]) for r in runs if len(r["curve"][metric])]
-    frames = np.array(sorted(set.intersection(*(set(c[:, 0]) for c, _ in curves))))
-    rows = [np.searchsorted(c[:, 0], frames) for c, _ in curves]  # frames are ascending in a log
-    minutes = np.stack([t[i] for (_, t), i in zip(curves, rows, strict=True)])
-    values = np.stack([c[i, 1] for (c, _), i in zip(curves, rows, strict=True)])
-    return frames, minutes, values
+    evaluate last at frames of their own) -> frames [P], minutes [seeds, P], values [seeds, P].
+
+    Each run's ``curve[metric]`` holds rows [frames, value, minutes]."""
+    curves = [r["curve"][metric] for r in runs if len(r["curve"][metric])]
+    frames = np.array(sorted(set.intersection(*(set(c[:, 0]) for c in curves))))
+    rows = [c[np.searchsorted(c[:, 0], frames)] for c in curves]  # frames are ascending in a log
+    return frames, np.stack([r[:, 2] for r in rows]), np.stack([r[:, 1] for r in rows])
 
 
 def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames",
-                reps: int = 2000) -> list[Path]:
-    """One figure per task and metric: per method the IQM over seeds with its 95% bootstrap band
-    (seeds resampled, ``reps`` replicates) at the frames every seed evaluated at, against frames or
-    the seeds' median wall-clock minutes there (``x="time"``)."""
+                reps: int = 2000, log_keys: Sequence[str] = ()) -> list[Path]:
+    """One figure per task and metric (the evaluation's, then the training-log quantities
+    ``log_keys`` the runs were loaded with): per method the IQM over seeds with its 95% bootstrap
+    band (seeds resampled, ``reps`` replicates) at the frames every seed has a value at, against
+    frames or the seeds' median wall-clock minutes there (``x="time"``)."""
     plt = _pyplot()
     written = []
     for task in sorted({key[0] for key in cells}):
-        for m in METRICS:
+        for m in [*METRICS, *log_keys]:
             fig, ax = plt.subplots(figsize=(5, 3.5))
             for key, rs in cells.items():
                 if key[0] != task or not any(len(r["curve"][m]) for r in rs):
@@ -312,11 +323,12 @@ def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames",
             ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
             if x == "frames":
                 ax.xaxis.set_major_formatter(lambda v, _: frames_tick(v))
-            ax.set_ylabel(f"evaluation {m} (IQM, 95% CI)")
+            ax.set_ylabel(f"{'evaluation ' if m in METRICS else ''}{m} (IQM, 95% CI)")
             ax.set_title(task)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
-            written.append(_save(fig, out / f"curves-{task}-{m}{'' if x == 'frames' else '-time'}"))
+            name = m.replace("/", "-")
+            written.append(_save(fig, out / f"curves-{task}-{name}{'' if x == 'frames' else '-time'}"))
     return written
 
 
@@ -528,6 +540,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--final", default="eval.json",
                         help="evaluation file of the final scores (default eval.json; runs without it: "
                              "their last training evaluation; log: always the last training evaluation)")
+    parser.add_argument("--log-curves", nargs="+", default=[], metavar="KEY",
+                        help="training-log quantities (keys of log.jsonl) to draw as curves too, "
+                             "e.g. loss/entropy train/return_mean")
     return parser
 
 
@@ -539,11 +554,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hepi report: no run directory (config.yaml and log.jsonl, written by hepi train) in "
               f"{', '.join(map(str, args.paths))}", file=sys.stderr)
         return 2
-    loaded = [load_run(d, args.final) for d in dirs]
+    loaded = [load_run(d, args.final, args.log_curves) for d in dirs]
     runs = loaded_runs = [r for r in loaded if r is not None]
     if not runs:
         print(f"hepi report: no run with an evaluation among the {len(dirs)} run directories",
               file=sys.stderr)
+        return 2
+    missing = [k for k in args.log_curves if not any(len(r["curve"][k]) for r in runs)]
+    if missing:
+        keys = sorted({k for row in read_log(dirs[0]) for k in row} - {"frames"})
+        print(f"hepi report: --log-curves {' '.join(missing)}: no run's log.jsonl has it; its keys: "
+              f"{', '.join(keys)}", file=sys.stderr)
         return 2
     try:
         cells, repeated = latest_of_each_seed(cells_of(runs))
@@ -562,7 +583,7 @@ def main(argv: list[str] | None = None) -> int:
         files += plot_bars(summary["cells"], args.out, "final")
         files += generalization(cells, args.out, args.reps)
         files += robustness(cells, args.out, args.reps)
-        files += plot_curves(cells, args.out, x=args.x, reps=args.reps)
+        files += plot_curves(cells, args.out, x=args.x, reps=args.reps, log_keys=args.log_curves)
     except ReportError as exc:
         print(f"hepi report: {exc}", file=sys.stderr)
         return 2
