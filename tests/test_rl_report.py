@@ -306,6 +306,36 @@ def test_log_curves_draw_a_training_quantity_per_method(tmp_path, monkeypatch, c
     assert "--log-curves loss/kl: no run's log.jsonl has it" in err and "loss/entropy" in err
 
 
+def test_log_curves_alternatives_take_each_runs_own_key(tmp_path, monkeypatch):
+    """--log-curves 'A|B': one figure of a quantity that algorithms log under different keys, each
+    run drawn from the first of them it logged (PPO's approx_kl beside TRPL's projected KL)."""
+    runs = tmp_path / "sweep"
+    runs.mkdir()
+    for model, key, values in [("hepi", "loss/approx_kl", [0.01, 0.03]),
+                               ("transformer", "loss/kl_projected", [0.02, 0.02])]:
+        run = _fake_run(runs, "rigid-sliding", model, 0, [(-3.0, 0.2)])
+        log = Logger(run, tensorboard=False)
+        for i, v in enumerate(values):
+            log.log(500 * (i + 1), {key: v, "loss/entropy": 1.0})
+        log.close()
+    drawn, save = {}, report._save
+
+    def keep_lines(fig, path):
+        lines = [(line.get_label(), line.get_ydata().tolist()) for line in fig.axes[0].lines]
+        drawn[path.name] = lines, fig.axes[0].get_ylabel()
+        return save(fig, path)
+
+    monkeypatch.setattr(report, "_save", keep_lines)
+    out = tmp_path / "report"
+    spec = "loss/approx_kl|loss/kl_projected"
+    assert report.main([str(runs), "--out", str(out), "--reps", "10", "--final", "log",
+                        "--log-curves", spec]) == 0
+    lines, ylabel = drawn["curves-rigid-sliding-loss-approx_kl-or-loss-kl_projected"]
+    assert dict(lines) == {"hepi + trpl (1 seeds)": pytest.approx([0.01, 0.03]),
+                           "transformer + trpl (1 seeds)": pytest.approx([0.02, 0.02])}
+    assert ylabel.startswith("loss/approx_kl or loss/kl_projected")
+
+
 def test_a_curve_of_one_evaluation_is_drawn_as_a_point(tmp_path, monkeypatch):
     run = _fake_run(tmp_path, "rigid-sliding", "hepi", 0, [(-3.0, 0.2)])  # one evaluation
     markers, save = [], report._save

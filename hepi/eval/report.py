@@ -14,7 +14,8 @@ Writes into ``--out``: final.{md,csv} (IQM and 95% stratified-bootstrap CIs per 
 median frames and how many have not finished training),
 overall.{md,csv} (per method over tasks), final-{return,success}.{png,pdf} (bars),
 curves-<task>-{return,success}.{png,pdf} (IQM learning curves with 95% bands; ``--log-curves KEY``
-adds curves-<task>-<KEY>.{png,pdf} of a training-log quantity, loss/entropy say), and where the runs
+adds curves-<task>-<KEY>.{png,pdf} of a training-log quantity, loss/entropy say; ``A|B`` per run
+the first of the keys it logged), and where the runs
 have such evaluations generalization.{md,csv,png} (unseen shapes) and robustness.{md,csv} with
 robustness-<cell>.{png,pdf} (noise x resolution heat maps); summary.json; index.md linking them.
 """
@@ -81,6 +82,14 @@ def _curve(records: list[dict], key: str) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, 3)
 
 
+def _log_curve(log: list[dict], spec: str) -> np.ndarray:
+    """The curve of ``spec``: a log.jsonl key, or alternatives ``A|B`` (the first key this run
+    logged: one quantity that algorithms name differently, PPO's loss/approx_kl and TRPL's
+    loss/kl_projected say): [P, 3]."""
+    curves = [_curve(log, key) for key in spec.split("|")]
+    return next((c for c in curves if len(c)), curves[0])
+
+
 def load_run(run_dir: Path, final: str = "eval.json", log_keys: Sequence[str] = ()) -> dict | None:
     """The run's identity, curves (the evaluation metrics, and the training-log quantities
     ``log_keys``), final scores (from the evaluation file ``final`` if it has one, else - or with
@@ -100,7 +109,7 @@ def load_run(run_dir: Path, final: str = "eval.json", log_keys: Sequence[str] = 
         options = task_class(cfg.task.id).resolve_options(**task_opts)
     options = {k: list(v) if isinstance(v, tuple) else v for k, v in options.items()}
     curve = {m: _curve(records, f"eval/{k}") for m, k in METRICS.items()}
-    curve.update({key: _curve(log, key) for key in log_keys})
+    curve.update({key: _log_curve(log, key) for key in log_keys})
     if final != "log" and final in evals:
         e = evals[final]
         scores = {m: float(e[k]) for m, k in METRICS.items()}
@@ -323,11 +332,11 @@ def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames",
             ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
             if x == "frames":
                 ax.xaxis.set_major_formatter(lambda v, _: frames_tick(v))
-            ax.set_ylabel(f"{'evaluation ' if m in METRICS else ''}{m} (IQM, 95% CI)")
+            ax.set_ylabel(f"{'evaluation ' if m in METRICS else ''}{m.replace('|', ' or ')} (IQM, 95% CI)")
             ax.set_title(task)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
-            name = m.replace("/", "-")
+            name = m.replace("/", "-").replace("|", "-or-")
             written.append(_save(fig, out / f"curves-{task}-{name}{'' if x == 'frames' else '-time'}"))
     return written
 
@@ -542,7 +551,8 @@ def _parser() -> argparse.ArgumentParser:
                              "their last training evaluation; log: always the last training evaluation)")
     parser.add_argument("--log-curves", nargs="+", default=[], metavar="KEY",
                         help="training-log quantities (keys of log.jsonl) to draw as curves too, "
-                             "e.g. loss/entropy train/return_mean")
+                             "e.g. loss/entropy train/return_mean; A|B: per run the first key it "
+                             "logged, e.g. 'loss/approx_kl|loss/kl_projected' (PPO's and TRPL's KL)")
     return parser
 
 
