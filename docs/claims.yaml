@@ -7,7 +7,8 @@
 # report + compare, or status. compare: the pairs the claim is about, each {task, a, b, relation}
 # with a and b methods as the report names them ("hepi + trpl") and relation "greater" (a above b)
 # or "similar"; `where` picks rows by other columns (generalization: "trained on"), `label` names
-# such a group (default: the task and `where`). table /
+# such a group (default: the task and `where`); a_where / b_where add one side's own columns (one
+# method in two settings: robustness's resolution or noise). table /
 # metric: the report's file and column (default final / success). note: what our setting differs
 # in, measured (RESULTS.md's other sections give the numbers); short_note: the README's.
 

@@ -76,7 +76,7 @@ def read_report(report: str, table: str) -> list[dict]:
 def score(rows: list[dict], task: str, method: str, metric: str, where: dict) -> Score:
     """The one report row of ``task`` / ``method`` (and ``where``'s columns)."""
     found = [r for r in rows if r["task"] == task and r["method"] == method
-             and all(r[k] == v for k, v in where.items())]
+             and all(r[k] == str(v) for k, v in where.items())]
     if len(found) != 1:
         raise ValueError(f"{task} / {method} {where or ''}: {len(found)} report rows, expected 1")
     r = found[0]
@@ -91,7 +91,7 @@ class Measured:
     verdicts: list[tuple[str, str]]  # (pair, verdict)
 
     def scores(self, digits: int) -> str:
-        parts = [f"{group}: " + ", ".join(f"{method_name(m)} {s.text(digits)}" for m, s in cell.items())
+        parts = [f"{group}: " + ", ".join(f"{side} {s.text(digits)}" for side, s in cell.items())
                  for group, cell in self.groups.items()]
         seeds = sorted({s.seeds for cell in self.groups.values() for s in cell.values()})
         return "; ".join(parts) + f" ({'/'.join(map(str, seeds))} seeds)"
@@ -112,12 +112,16 @@ def measure(claim: dict) -> Measured:
         where = pair.get("where", {})
         group = pair.get("label") or pair["task"] + "".join(f", {k} {v}" for k, v in where.items())
         cell = groups.setdefault(group, {})
-        for m in (pair["a"], pair["b"]):
-            cell[m] = score(rows, pair["task"], m, metric, where)
-        name = f"{method_name(pair['a'])} vs {method_name(pair['b'])}"
+        sides = []
+        for side in ("a", "b"):  # a_where / b_where: one side's own rows (one method in two settings)
+            own = pair.get(f"{side}_where", {})
+            name = method_name(pair[side]) + "".join(f", {k} {v}" for k, v in own.items())
+            cell[name] = score(rows, pair["task"], pair[side], metric, {**where, **own})
+            sides.append(name)
+        name = " vs ".join(sides)
         if len({p["task"] for p in claim["compare"]}) > 1:  # pairs on several tasks: say which
             name = f"{group}: {name}"
-        verdicts.append((name, verdict(cell[pair["a"]], cell[pair["b"]], pair["relation"])))
+        verdicts.append((name, verdict(cell[sides[0]], cell[sides[1]], pair["relation"])))
     return Measured(groups, verdicts)
 
 

@@ -53,3 +53,27 @@ def test_the_docs_hold_the_claims_tables_of_the_committed_reports():
         "RESULTS.md's claims table is stale: paste `python scripts/claims.py`"
     assert claims.readme_table(every) in (root / "README.md").read_text(), \
         "README's claims table is stale: paste `python scripts/claims.py --readme`"
+
+
+def test_a_pair_can_compare_one_method_in_two_settings(monkeypatch):
+    """a_where / b_where: robustness's claims compare HEPi with itself, low against high resolution."""
+    def row(resolution, noise, success, low, high):
+        return {"task": "rigid-pushing", "method": "hepi + trpl", "resolution": resolution,
+                "noise pos (m)": noise, "success": success, "success_low": low, "success_high": high,
+                "seeds": "3"}
+    rows = [row("low", "0.0", "0.9", "0.8", "1.0"), row("high", "0.0", "0.85", "0.7", "0.95"),
+            row("low", "0.05", "0.1", "0.0", "0.2")]
+    monkeypatch.setattr(claims, "read_report", lambda report, table: rows)
+    claim = {"report": "robustness-cpu", "table": "robustness", "compare": [
+        {"task": "rigid-pushing", "where": {"noise pos (m)": 0.0}, "label": "no noise",
+         "a": "hepi + trpl", "a_where": {"resolution": "low"},
+         "b": "hepi + trpl", "b_where": {"resolution": "high"}, "relation": "similar"},
+        {"task": "rigid-pushing", "where": {"resolution": "low"}, "label": "low resolution",
+         "a": "hepi + trpl", "a_where": {"noise pos (m)": 0.0},
+         "b": "hepi + trpl", "b_where": {"noise pos (m)": 0.05}, "relation": "greater"}]}
+    m = claims.measure(claim)
+    assert m.verdicts == [("HEPi, resolution low vs HEPi, resolution high", "agree"),
+                          ("HEPi, noise pos (m) 0.0 vs HEPi, noise pos (m) 0.05", "agree")]
+    assert m.scores(2) == ("no noise: HEPi, resolution low 0.90 [0.80, 1.00], HEPi, resolution high "
+                           "0.85 [0.70, 0.95]; low resolution: HEPi, noise pos (m) 0.0 0.90 [0.80, 1.00], "
+                           "HEPi, noise pos (m) 0.05 0.10 [0.00, 0.20] (3 seeds)")
