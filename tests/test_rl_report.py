@@ -333,7 +333,7 @@ def test_log_curves_alternatives_take_each_runs_own_key(tmp_path, monkeypatch):
     lines, ylabel = drawn["curves-rigid-sliding-loss-approx_kl-or-loss-kl_projected"]
     assert dict(lines) == {"hepi + trpl (1 seeds)": pytest.approx([0.01, 0.03]),
                            "transformer + trpl (1 seeds)": pytest.approx([0.02, 0.02])}
-    assert ylabel.startswith("loss/approx_kl or loss/kl_projected")
+    assert ylabel == "loss/approx_kl or loss/kl_projected\n(IQM, 95% CI)"  # too long for one line
 
 
 def test_a_curve_of_one_evaluation_is_drawn_as_a_point(tmp_path, monkeypatch):

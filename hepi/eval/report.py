@@ -332,7 +332,9 @@ def plot_curves(cells: dict[tuple, list[dict]], out: Path, x: str = "frames",
             ax.set_xlabel("frames" if x == "frames" else "wall-clock (min)")
             if x == "frames":
                 ax.xaxis.set_major_formatter(lambda v, _: frames_tick(v))
-            ax.set_ylabel(f"{'evaluation ' if m in METRICS else ''}{m.replace('|', ' or ')} (IQM, 95% CI)")
+            quantity = f"{'evaluation ' if m in METRICS else ''}{m.replace('|', ' or ')}"
+            sep = "\n" if len(quantity) > 30 else " "  # a long name: the CI note on a second line
+            ax.set_ylabel(f"{quantity}{sep}(IQM, 95% CI)")
             ax.set_title(task)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
