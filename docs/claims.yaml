@@ -69,13 +69,20 @@
 
 - claim: '"PPO struggles ... TRPL provides more stability" (cloth-hanging)'
   short: TRPL ahead of PPO on cloth-hanging
-  experiment: '`algo` on cloth-hanging'
+  experiment: '`algo` on cloth-hanging (HEPi, 400k frames; last.pt on 200 scenes; TRPL: the `main` runs)'
   command: hepi train -m experiment=algo scale=cpu task=cloth-hanging model=hepi
-  status: 'running: HEPi with PPO at clip 0.1, 0.2, 0.3 and 0.5 (seed 0, 200k frames) reached a best
-    evaluation return of -0.704, -0.734, -0.755 and -0.750 (16 scenes each); the two highest (the paper''s
-    rule), clip 0.1 and 0.2, go on to 400k frames on seeds 0-2 beside the `main` runs'' TRPL (last.pt on 200
-    scenes: clip 0.1 0.420 and 0.120, clip 0.2 0.235 and 0.095, TRPL 0.330 and 0.110 on seeds 0 and 1;
-    seed 2 of PPO running)'
+  report: algo-cpu-cloth-hanging
+  compare:
+    - {task: cloth-hanging, a: hepi + trpl, b: "hepi + ppo, arm=ppo-0.1", relation: greater}
+    - {task: cloth-hanging, a: hepi + trpl, b: "hepi + ppo, arm=ppo-0.2", relation: greater}
+  note: 'per seed TRPL 0.330, 0.110, 0.260, PPO clip 0.1 0.420, 0.120, 0.125 and clip 0.2 0.235, 0.095,
+    0.225; the clips chosen as the paper does (the two best evaluation returns of 0.1 / 0.2 / 0.3 /
+    0.5) on one seed at 200k frames (the paper: 5 seeds), 400k frames per run (its 5M). What differs,
+    measured: TRPL learns first (evaluation return >= -0.8 after 48k-112k frames, PPO clip 0.2
+    80k-176k, clip 0.1 112k-256k) with larger steps (projected KL per update, median 0.021-0.022,
+    against PPO''s 0.0045-0.0052 and 0.0014-0.0016) and a rising entropy (17.0 to 20.2-20.6 nats; PPO
+    16.5-17.9); no PPO run collapses at this budget'
+  short_note: no PPO run collapses in 400k frames (the paper's 5M); TRPL learns first
 
 - claim: '"HEPi maintains high performance across resolutions with only mild degradation at higher
     noise levels" (rigid-pushing)'

@@ -58,10 +58,16 @@ def verdict(a: Score, b: Score, relation: str) -> str:
     raise ValueError(f"relation: expected 'greater' or 'similar', got {relation!r}")
 
 
-def method_name(method: str) -> str:
-    """ "hepi + trpl" -> "HEPi" (TRPL is every claim's default), "hepi + ppo" -> "HEPi + PPO"."""
-    model, algo = (NAMES.get(p, p) for p in method.split(" + ", 1))
-    return model if algo == "TRPL" else f"{model} + {algo}"
+def method_name(method: str, algos: bool = False) -> str:
+    """ "hepi + trpl" -> "HEPi" (TRPL is every claim's default; "HEPi + TRPL" with ``algos``, a claim
+    about algorithms), "hepi + ppo" -> "HEPi + PPO", the `algo` experiment's "hepi + ppo,
+    arm=ppo-0.1-anneal" -> "HEPi + PPO clip 0.1 annealed"."""
+    model, _, algo = method.partition(" + ")
+    algo, _, arm = algo.partition(", arm=")
+    model, algo = NAMES.get(model, model), NAMES.get(algo, algo)
+    if arm.startswith("ppo-"):
+        algo += " clip " + arm.removeprefix("ppo-").replace("-anneal", " annealed")
+    return model if algo == "TRPL" and not algos else f"{model} + {algo}"
 
 
 def read_report(report: str, table: str) -> list[dict]:
@@ -108,6 +114,7 @@ def measure(claim: dict) -> Measured:
     metric = claim.get("metric", "success")
     groups: dict[str, dict[str, Score]] = {}
     verdicts = []
+    algos = len({p[side].partition(" + ")[2] for p in claim["compare"] for side in "ab"}) > 1
     for pair in claim["compare"]:
         where = pair.get("where", {})
         group = pair.get("label") or pair["task"] + "".join(f", {k} {v}" for k, v in where.items())
@@ -115,7 +122,7 @@ def measure(claim: dict) -> Measured:
         sides = []
         for side in ("a", "b"):  # a_where / b_where: one side's own rows (one method in two settings)
             own = pair.get(f"{side}_where", {})
-            name = method_name(pair[side]) + "".join(f", {k} {v}" for k, v in own.items())
+            name = method_name(pair[side], algos) + "".join(f", {k} {v}" for k, v in own.items())
             cell[name] = score(rows, pair["task"], pair[side], metric, {**where, **own})
             sides.append(name)
         name = " vs ".join(sides)

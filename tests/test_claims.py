@@ -77,3 +77,11 @@ def test_a_pair_can_compare_one_method_in_two_settings(monkeypatch):
     assert m.scores(2) == ("no noise: HEPi, resolution low 0.90 [0.80, 1.00], HEPi, resolution high "
                            "0.85 [0.70, 0.95]; low resolution: HEPi, noise pos (m) 0.0 0.90 [0.80, 1.00], "
                            "HEPi, noise pos (m) 0.05 0.10 [0.00, 0.20] (3 seeds)")
+
+
+def test_method_names_say_the_algorithm_where_a_claim_compares_algorithms():
+    assert claims.method_name("hepi + trpl") == "HEPi"
+    assert claims.method_name("hepi + trpl", algos=True) == "HEPi + TRPL"
+    assert claims.method_name("transformer + ppo") == "Transformer + PPO"
+    assert claims.method_name("hepi + ppo, arm=ppo-0.1") == "HEPi + PPO clip 0.1"
+    assert claims.method_name("hepi + ppo, arm=ppo-0.3-anneal") == "HEPi + PPO clip 0.3 annealed"
