@@ -84,6 +84,17 @@
     16.5-17.9); no PPO run collapses at this budget'
   short_note: no PPO run collapses in 400k frames (the paper's 5M); TRPL learns first
 
+- claim: '"in tasks with a lower-dimensional action space, such as 2D environments, well-tuned PPO performs
+    comparably to TRPL in terms of final average return, though being less sample efficient"'
+  short: tuned PPO comparable to TRPL on 2D tasks
+  experiment: '`algo` on rigid-sliding (HEPi, 320k frames)'
+  command: hepi train -m experiment=algo scale=cpu model=hepi
+  status: 'selection done, seeds to run: HEPi with PPO at clip 0.1, 0.2, 0.3 and 0.5 (seed 0, 320k frames)
+    reached a best evaluation return of -0.726, -0.729, -0.869 and -2.658 (50 scenes; clip 0.5 never
+    learns the turn), success 1.0, 0.9, 1.0 and 0.16 at the last evaluation, 80% first at 256k, 112k
+    and 304k frames (TRPL''s `main` runs: 160k-224k); the two best, clip 0.1 and 0.2, go on to seeds
+    1 and 2 beside TRPL run from the same code'
+
 - claim: '"HEPi maintains high performance across resolutions with only mild degradation at higher
     noise levels" (rigid-pushing)'
   short: HEPi robust to noise and resolution (pushing)
