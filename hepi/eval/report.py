@@ -86,8 +86,11 @@ def _log_curve(log: list[dict], spec: str) -> np.ndarray:
     """The curve of ``spec``: a log.jsonl key, or alternatives ``A|B`` (the first key this run
     logged: one quantity that algorithms name differently, PPO's loss/approx_kl and TRPL's
     loss/kl_projected say): [P, 3]."""
-    curves = [_curve(log, key) for key in spec.split("|")]
-    return next((c for c in curves if len(c)), curves[0])
+    for key in spec.split("|"):
+        curve = _curve(log, key)
+        if len(curve):
+            return curve
+    return curve  # none logged: empty
 
 
 def load_run(run_dir: Path, final: str = "eval.json", log_keys: Sequence[str] = ()) -> dict | None:
