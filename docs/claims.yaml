@@ -96,14 +96,38 @@
     1 and 2 beside TRPL run from the same code'
 
 - claim: '"HEPi maintains high performance across resolutions with only mild degradation at higher
-    noise levels" (rigid-pushing)'
-  short: HEPi robust to noise and resolution (pushing)
-  experiment: '`robustness`'
+    noise levels" (rigid-pushing): the noise'
+  short: HEPi robust to observation noise (pushing)
+  experiment: '`robustness` on rigid-pushing (HEPi trained at low resolution with noise 0.01 on the
+    normalized inputs, 1.6M frames; best.pt on 50 scenes per grid cell)'
   command: hepi train -m experiment=robustness scale=cpu
-  status: 'not measured: 3 runs of 1.6M frames, and one high-resolution evaluation of 50 scenes costs
-    190 s on a loaded core (1226 real nodes per shape on average, 1972 padded; the policy 90% of it;
-    356 s before the k-d tree kNN and the per-count policy call, docs/EXPERIMENTS.md), 20 of them per
-    run'
+  report: robustness-cpu
+  table: robustness
+  compare:
+    - {task: rigid-pushing, where: {resolution: low}, label: low resolution, a: hepi + trpl,
+       a_where: {noise pos (m): 0.0, noise vel (m/s): 0.0}, b: hepi + trpl,
+       b_where: {noise pos (m): 0.02, noise vel (m/s): 0.2}, relation: similar}
+    - {task: rigid-pushing, where: {resolution: low}, label: low resolution, a: hepi + trpl,
+       a_where: {noise pos (m): 0.0, noise vel (m/s): 0.0}, b: hepi + trpl,
+       b_where: {noise pos (m): 0.05, noise vel (m/s): 0.2}, relation: similar}
+  note: 'two of three seeds: seed 1 never learns to reach the object in 1.6M frames (0% on every
+    cell), so the CIs span a solved and a failed seed; seed 0 alone, success 0.54 without noise,
+    0.32-0.64 up to 0.02 m / 0.2 m/s, 0.18-0.24 at 0.05 m (more than mild)'
+  short_note: 2 of 3 seeds (one never learns, so wide CIs); seed 0 alone 0.54 -> 0.20 at 0.05 m
+
+- claim: the same, across resolutions (rigid-pushing, trained on low resolution)
+  short: HEPi robust to object resolution (pushing)
+  experiment: the same (high resolution - 1226 real nodes per object on average, the paper's ~1200)
+  command: hepi train -m experiment=robustness scale=cpu
+  report: robustness-cpu
+  table: robustness
+  compare:
+    - {task: rigid-pushing, where: {noise pos (m): 0.0, noise vel (m/s): 0.0}, label: no noise,
+       a: hepi + trpl, a_where: {resolution: low}, b: hepi + trpl, b_where: {resolution: high},
+       relation: similar}
+  note: 'two of three seeds (one never learns); seed 0 alone, success 0.54 at low and 0.44 at high
+    resolution, return -0.751 and -0.829'
+  short_note: 2 of 3 seeds (one never learns, so wide CIs); seed 0 alone 0.54 -> 0.44
 
 - claim: '"HEPi generalizes better than the Transformer" (rigid-sliding)'
   short: HEPi generalizes to unseen shapes better than the Transformer (sliding)

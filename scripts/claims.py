@@ -70,6 +70,16 @@ def method_name(method: str, algos: bool = False) -> str:
     return model if algo == "TRPL" and not algos else f"{model} + {algo}"
 
 
+def setting(where: dict) -> str:
+    """A row selection as words: {"resolution": "low", "noise pos (m)": 0.05} -> ", resolution low,
+    noise pos 0.05 m" (a column's unit after its value)."""
+    words = []
+    for key, value in where.items():
+        name, _, unit = key.partition(" (")
+        words.append(f", {name} {value}" + (f" {unit.removesuffix(')')}" if unit else ""))
+    return "".join(words)
+
+
 def read_report(report: str, table: str) -> list[dict]:
     path = REPORTS / report / f"{table}.csv"
     if not path.is_file():
@@ -117,12 +127,12 @@ def measure(claim: dict) -> Measured:
     algos = len({p[side].partition(" + ")[2] for p in claim["compare"] for side in "ab"}) > 1
     for pair in claim["compare"]:
         where = pair.get("where", {})
-        group = pair.get("label") or pair["task"] + "".join(f", {k} {v}" for k, v in where.items())
+        group = pair.get("label") or pair["task"] + setting(where)
         cell = groups.setdefault(group, {})
         sides = []
         for side in ("a", "b"):  # a_where / b_where: one side's own rows (one method in two settings)
             own = pair.get(f"{side}_where", {})
-            name = method_name(pair[side], algos) + "".join(f", {k} {v}" for k, v in own.items())
+            name = method_name(pair[side], algos) + setting(own)
             cell[name] = score(rows, pair["task"], pair[side], metric, {**where, **own})
             sides.append(name)
         name = " vs ".join(sides)

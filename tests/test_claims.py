@@ -73,10 +73,10 @@ def test_a_pair_can_compare_one_method_in_two_settings(monkeypatch):
          "b": "hepi + trpl", "b_where": {"noise pos (m)": 0.05}, "relation": "greater"}]}
     m = claims.measure(claim)
     assert m.verdicts == [("HEPi, resolution low vs HEPi, resolution high", "agree"),
-                          ("HEPi, noise pos (m) 0.0 vs HEPi, noise pos (m) 0.05", "agree")]
+                          ("HEPi, noise pos 0.0 m vs HEPi, noise pos 0.05 m", "agree")]
     assert m.scores(2) == ("no noise: HEPi, resolution low 0.90 [0.80, 1.00], HEPi, resolution high "
-                           "0.85 [0.70, 0.95]; low resolution: HEPi, noise pos (m) 0.0 0.90 [0.80, 1.00], "
-                           "HEPi, noise pos (m) 0.05 0.10 [0.00, 0.20] (3 seeds)")
+                           "0.85 [0.70, 0.95]; low resolution: HEPi, noise pos 0.0 m 0.90 [0.80, 1.00], "
+                           "HEPi, noise pos 0.05 m 0.10 [0.00, 0.20] (3 seeds)")
 
 
 def test_method_names_say_the_algorithm_where_a_claim_compares_algorithms():

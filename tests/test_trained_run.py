@@ -108,7 +108,9 @@ def test_each_evaluation_has_its_own_file(run_dir, tmp_path):
                      "eval-noise-pos=0.01.json", "eval-shapes=star,heart.json", "eval.json"]
     star = json.loads((copy / "eval-shapes=star,heart.json").read_text())
     assert star["changes"] == {"shapes": ["star", "heart"]} and star["name"] == "eval-shapes=star,heart.json"
-    assert json.loads((copy / "eval.json").read_text())["changes"] == {}
+    own = json.loads((copy / "eval.json").read_text())
+    assert own["changes"] == {}
+    assert own["checkpoint"] == "run/best.pt"  # outside the working directory: no absolute path
     assert evaluate.eval_name({"noise-pos": 0.01}) == "eval-noise-pos=0.01.json"
     assert evaluate.eval_name({"shapes": ["a-shape"], "x": "a/b c"}) == "eval-shapes=a-shape-x=a_b_c.json"
 

@@ -122,6 +122,15 @@ def _listed(options: dict[str, Any]) -> dict[str, Any]:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in options.items()}
 
 
+def _recorded(path: Path) -> str:
+    """A checkpoint's path as an evaluation records it: relative to the working directory when under
+    it, else its run directory's name and file (no absolute path of this machine in a record)."""
+    path = path.absolute()
+    if path.is_relative_to(Path.cwd()):
+        return str(path.relative_to(Path.cwd()))
+    return f"{path.parent.name}/{path.name}"
+
+
 def _text(value: Any) -> str:
     """A value in a file name: lists comma-joined, numbers short, only [A-Za-z0-9._,+-] kept."""
     if isinstance(value, list | tuple):
@@ -204,7 +213,7 @@ def evaluate(
     )
     result.update(
         {
-            "checkpoint": str(run.path),
+            "checkpoint": _recorded(run.path),
             "frames": run.frames,
             "iteration": run.iteration,
             "task": run.task_id,

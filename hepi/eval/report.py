@@ -476,8 +476,10 @@ def robustness(cells: dict[tuple, list[dict]], out: Path, reps: int) -> list[Pat
             mat = np.array([[grid.get((res, p, v), np.nan) for v in vel] for p in pos])
             im = ax.imshow(mat, cmap="viridis", vmin=low, vmax=high, origin="lower", aspect="auto")
             for i, j in np.ndindex(mat.shape):
-                if np.isfinite(mat[i, j]):
-                    ax.text(j, i, f"{mat[i, j]:.2f}", ha="center", va="center", fontsize=7, color="w")
+                if np.isfinite(mat[i, j]):  # dark text on viridis' bright upper half
+                    bright = (mat[i, j] - low) / (high - low) > 0.6
+                    ax.text(j, i, f"{mat[i, j]:.2f}", ha="center", va="center", fontsize=7,
+                            color="k" if bright else "w")
             ax.set_xticks(range(len(vel)), [f"{v:g}" for v in vel])
             ax.set_yticks(range(len(pos)), [f"{p:g}" for p in pos])
             ax.set_xlabel("velocity noise std (m/s)")
