@@ -128,6 +128,8 @@ def measure(claim: dict) -> Measured:
     for pair in claim["compare"]:
         where = pair.get("where", {})
         group = pair.get("label") or pair["task"] + setting(where)
+        if not metric.startswith("success"):  # the table's column says success: name any other
+            group += f" ({metric})"
         cell = groups.setdefault(group, {})
         sides = []
         for side in ("a", "b"):  # a_where / b_where: one side's own rows (one method in two settings)

@@ -85,3 +85,15 @@ def test_method_names_say_the_algorithm_where_a_claim_compares_algorithms():
     assert claims.method_name("transformer + ppo") == "Transformer + PPO"
     assert claims.method_name("hepi + ppo, arm=ppo-0.1") == "HEPi + PPO clip 0.1"
     assert claims.method_name("hepi + ppo, arm=ppo-0.3-anneal") == "HEPi + PPO clip 0.3 annealed"
+
+
+def test_a_claim_on_another_metric_names_it(monkeypatch):
+    cells = [("hepi + trpl", "-0.7", "-0.8", "-0.6"), ("hepi + ppo", "-0.75", "-0.9", "-0.65")]
+    rows = [{"task": "rigid-sliding", "method": m, "return": r, "return_low": lo, "return_high": hi,
+             "seeds": "3"} for m, r, lo, hi in cells]
+    monkeypatch.setattr(claims, "read_report", lambda report, table: rows)
+    m = claims.measure({"report": "algo-cpu", "metric": "return", "compare": [
+        {"task": "rigid-sliding", "a": "hepi + trpl", "b": "hepi + ppo", "relation": "similar"}]})
+    assert m.verdicts == [("HEPi + TRPL vs HEPi + PPO", "agree")]
+    assert m.scores(2) == ("rigid-sliding (return): HEPi + TRPL -0.70 [-0.80, -0.60], "
+                           "HEPi + PPO -0.75 [-0.90, -0.65] (3 seeds)")
