@@ -87,13 +87,19 @@
 - claim: '"in tasks with a lower-dimensional action space, such as 2D environments, well-tuned PPO performs
     comparably to TRPL in terms of final average return, though being less sample efficient"'
   short: tuned PPO comparable to TRPL on 2D tasks
-  experiment: '`algo` on rigid-sliding (HEPi, 320k frames)'
+  experiment: '`algo` on rigid-sliding (HEPi, 320k frames; last.pt on 200 scenes; final return)'
   command: hepi train -m experiment=algo scale=cpu model=hepi
-  status: 'selection done, seeds to run: HEPi with PPO at clip 0.1, 0.2, 0.3 and 0.5 (seed 0, 320k frames)
-    reached a best evaluation return of -0.726, -0.729, -0.869 and -2.658 (50 scenes; clip 0.5 never
-    learns the turn), success 1.0, 0.9, 1.0 and 0.16 at the last evaluation, 80% first at 256k, 112k
-    and 304k frames (TRPL''s `main` runs: 160k-224k); the two best, clip 0.1 and 0.2, go on to seeds
-    1 and 2 beside TRPL run from the same code'
+  report: algo-cpu-rigid-sliding
+  metric: return
+  compare:
+    - {task: rigid-sliding, a: "hepi + ppo, arm=ppo-0.1", b: "hepi + trpl, arm=trpl", relation: similar}
+    - {task: rigid-sliding, a: "hepi + ppo, arm=ppo-0.2", b: "hepi + trpl, arm=trpl", relation: similar}
+  note: 'in each arm two seeds learn the turn and one does not (last.pt success per seed TRPL 0.005,
+    1.0, 1.0, PPO clip 0.1 1.0, 1.0, 0.035, clip 0.2 0.90, 0.065, 1.0); the clips chosen by best
+    evaluation return on seed 0 (of 0.1 / 0.2 / 0.3 / 0.5), 320k frames per run (the paper''s 20M).
+    Sample efficiency does not separate them: 80% evaluation success first at 80k and 288k frames
+    (TRPL), 208k and 256k (clip 0.1), 112k and 160k (clip 0.2)'
+  short_note: one seed in three fails in every arm; no difference in sample efficiency at 320k frames
 
 - claim: '"HEPi maintains high performance across resolutions with only mild degradation at higher
     noise levels" (rigid-pushing): the noise'
