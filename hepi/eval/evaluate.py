@@ -29,6 +29,7 @@ import hepi
 from hepi.eval.noise import add_observation_noise, parse_noise
 from hepi.rl.checkpoint import CHECKPOINTS, CorruptCheckpoint, PolicyCheckpoint, load_policy
 from hepi.rl.episodes import run_episodes
+from hepi.rl.files import from_cwd
 from hepi.rl.progress import Tick, step_bar
 from hepi.tasks.registry import task_class
 
@@ -125,10 +126,8 @@ def _listed(options: dict[str, Any]) -> dict[str, Any]:
 def _recorded(path: Path) -> str:
     """A checkpoint's path as an evaluation records it: relative to the working directory when under
     it, else its run directory's name and file (no absolute path of this machine in a record)."""
-    path = path.absolute()
-    if path.is_relative_to(Path.cwd()):
-        return str(path.relative_to(Path.cwd()))
-    return f"{path.parent.name}/{path.name}"
+    path = from_cwd(path)
+    return f"{path.parent.name}/{path.name}" if path.is_absolute() else str(path)
 
 
 def _text(value: Any) -> str:

@@ -1,4 +1,5 @@
-"""Atomic writes of a run directory's files: a kill leaves the old file or the new one, whole."""
+"""A run directory's files: atomic writes (a kill leaves the old file or the new one, whole) and
+their paths as the commands show them."""
 
 from __future__ import annotations
 
@@ -17,3 +18,9 @@ def atomic_write(path: str | Path, content: str | Callable[[Path], object]) -> N
     else:
         content(tmp)
     os.replace(tmp, path)
+
+
+def from_cwd(path: str | Path) -> Path:
+    """``path`` relative to the current directory when under it, else absolute."""
+    path, cwd = Path(path).resolve(), Path.cwd().resolve()
+    return path.relative_to(cwd) if path.is_relative_to(cwd) else path

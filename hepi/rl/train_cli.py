@@ -43,6 +43,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from hepi.rl import config
+from hepi.rl.files import from_cwd
 from hepi.rl.overrides import bad_override, first_job
 
 if TYPE_CHECKING:
@@ -326,8 +327,7 @@ def _evaluation_text(r: dict) -> str:
 
 def _as_typed(path: Path) -> str:
     """``path`` as a user types it: relative to the current directory when under it, shell-quoted."""
-    path = path.resolve()
-    return shlex.quote(str(path.relative_to(Path.cwd()) if path.is_relative_to(Path.cwd()) else path))
+    return shlex.quote(str(from_cwd(path)))
 
 
 def _why_stopped(cfg: DictConfig, last: dict, stopped: str | None) -> str:
