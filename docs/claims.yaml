@@ -116,10 +116,11 @@
     - {task: rigid-pushing, where: {resolution: low}, label: low resolution, a: hepi + trpl,
        a_where: {noise pos (m): 0.0, noise vel (m/s): 0.0}, b: hepi + trpl,
        b_where: {noise pos (m): 0.05, noise vel (m/s): 0.2}, relation: similar}
-  note: 'two of three seeds: seed 1 never learns to reach the object in 1.6M frames (0% on every
-    cell), so the CIs span a solved and a failed seed; seed 0 alone, success 0.54 without noise,
-    0.32-0.64 up to 0.02 m / 0.2 m/s, 0.18-0.24 at 0.05 m (more than mild)'
-  short_note: 2 of 3 seeds (one never learns, so wide CIs); seed 0 alone 0.54 -> 0.20 at 0.05 m
+  note: 'seed 1 never learns to reach the object in 1.6M frames (0-2% on every cell), so the CIs
+    reach down to a failed seed; the two that learn, success without noise 0.54 and 0.66, up to
+    0.02 m / 0.2 m/s 0.32-0.64 and 0.46-0.72, at 0.05 m 0.18-0.24 and 0.18-0.28 (more than mild:
+    return -0.75 to -0.97 on seed 2)'
+  short_note: one seed of three never learns (wide CIs); the two that do, 0.54 and 0.66 -> 0.18-0.28 at 0.05 m
 
 - claim: the same, across resolutions (rigid-pushing, trained on low resolution)
   short: HEPi robust to object resolution (pushing)
@@ -131,9 +132,9 @@
     - {task: rigid-pushing, where: {noise pos (m): 0.0, noise vel (m/s): 0.0}, label: no noise,
        a: hepi + trpl, a_where: {resolution: low}, b: hepi + trpl, b_where: {resolution: high},
        relation: similar}
-  note: 'two of three seeds (one never learns); seed 0 alone, success 0.54 at low and 0.44 at high
-    resolution, return -0.751 and -0.829'
-  short_note: 2 of 3 seeds (one never learns, so wide CIs); seed 0 alone 0.54 -> 0.44
+  note: 'one seed of three never learns; the two that do, success 0.54 and 0.66 at low and 0.44 and
+    0.58 at high resolution (return -0.751 / -0.829 and -0.768 / -0.760)'
+  short_note: one seed of three never learns (wide CIs); the two that do, 0.54 / 0.66 -> 0.44 / 0.58
 
 - claim: '"HEPi generalizes better than the Transformer" (rigid-sliding)'
   short: HEPi generalizes to unseen shapes better than the Transformer (sliding)
@@ -156,4 +157,7 @@
   short: the same on insertion
   experiment: '`generalization` on rigid-insertion'
   command: hepi train -m experiment=generalization scale=cpu task=rigid-insertion
-  status: not run
+  status: 'not run, it does not fit the cpu scale: 18 runs of 960k frames (HEPi 115-120 min, the
+    Transformer 13-36 min per run beside a second job in `main` on rigid-insertion), about 21 h, 11 h
+    with 2 jobs; and there HEPi succeeds on 0.27 [0.00, 0.66] of its own shapes'' scenes (one seed of
+    three at 0.00) and the Transformer on none, so unseen-shape success would compare rates near zero'
