@@ -96,6 +96,27 @@ def test_k_option_rebuilds_knn_and_changes_the_output(name):
     assert (wider - default).abs().max() > 1e-6
 
 
+@pytest.mark.parametrize("name", ("transformer", "gnn", "heterognn"))
+def test_mean_init_scales_the_initial_mean_and_leaves_the_default_as_is(name):
+    spec = SPECS["rigid-insertion"]
+    graph = random_graph(spec, 3)
+    torch.manual_seed(0)
+    plain = make_policy(name, spec)
+    torch.manual_seed(0)
+    default = make_policy(name, spec, mean_init=1.0)
+    torch.manual_seed(0)
+    small = make_policy(name, spec, mean_init=0.01)
+    for a, b in zip(plain.state_dict().values(), default.state_dict().values(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)  # the default draws the same weights
+    with torch.no_grad():
+        plain.mean.bias.zero_()
+        reference = plain.mean_std(graph)[0]  # the same layers, the bias removed
+        torch.testing.assert_close(small.mean_std(graph)[0], 0.01 * reference)
+    assert reference.abs().max() > 1e-2
+    with pytest.raises(ValueError, match="mean_init"):
+        make_policy(name, spec, mean_init=0.0)
+
+
 @pytest.mark.parametrize("layers", (1, 3))
 def test_num_layers_option(layers):
     spec = SPECS["rigid-sliding"]

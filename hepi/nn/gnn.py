@@ -15,7 +15,7 @@ import torch
 from torch import Tensor, nn
 
 from hepi.graph import Graph
-from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
+from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy, mean_layer
 from hepi.nn.inputs import check_graph, masked, obj_edges, planar
 from hepi.nn.ponita import Neighbours, make_neighbours
 from hepi.spec import TaskSpec
@@ -37,7 +37,7 @@ class GNN(GaussianPolicy):
     """Message passing with shared (``hetero=False``) or per-type (``hetero=True``) weights."""
 
     def __init__(self, spec: TaskSpec, hidden: int = 64, k: int | None = None, num_layers: int = 2,
-                 hetero: bool = False, init_std: float = INIT_STD):
+                 hetero: bool = False, init_std: float = INIT_STD, mean_init: float = 1.0):
         super().__init__(spec)
         if num_layers < 1:
             raise ValueError(f"num_layers: must be >= 1, got {num_layers}")
@@ -65,7 +65,7 @@ class GNN(GaussianPolicy):
             return nn.ModuleDict(nets)
 
         self.layers = nn.ModuleList(layer(i == num_layers - 1) for i in range(num_layers))
-        self.mean = nn.Linear(hidden, n_vec * dim)
+        self.mean = mean_layer(hidden, n_vec * dim, mean_init)
         self.std = ContextualStd(hidden, n_vec, dim, init_std)
 
     def _inputs(self, scalar: Tensor, vec: Tensor, node_set: str) -> Tensor:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import torch
 from torch import Tensor, nn
 from torch.distributions import Independent, Normal
 
@@ -36,6 +37,23 @@ class ContextualStd(nn.Module):
     def forward(self, latent: Tensor) -> Tensor:
         std = nn.functional.softplus(self.linear(latent) + self.offset) + MIN_STD  # [B, A, n_vec]
         return std[..., None].expand(*std.shape, self.dim)
+
+
+def mean_layer(hidden: int, n_out: int, init_scale: float = 1.0) -> nn.Linear:
+    """The linear mean head of the non-equivariant baselines: latent [.., hidden] -> [.., n_out].
+
+    ``init_scale`` < 1 multiplies the initial weights and zeroes the bias, so the initial mean
+    actions start near zero as HEPi's and EMPN's do (0.01: the policy's last layer 100x smaller,
+    Andrychowicz et al. 2021, "What matters in on-policy RL"); 1.0 is PyTorch's default init.
+    """
+    if not init_scale > 0:
+        raise ValueError(f"mean_init: must be > 0, got {init_scale!r}")
+    layer = nn.Linear(hidden, n_out)
+    if init_scale != 1.0:
+        with torch.no_grad():
+            layer.weight.mul_(init_scale)
+            layer.bias.zero_()
+    return layer
 
 
 class GaussianPolicy(nn.Module):

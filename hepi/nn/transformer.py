@@ -10,7 +10,7 @@ import torch
 from torch import Tensor, nn
 
 from hepi.graph import Graph
-from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy
+from hepi.nn.heads import INIT_STD, ContextualStd, GaussianPolicy, mean_layer
 from hepi.nn.inputs import check_graph, masked, planar
 from hepi.spec import TaskSpec
 
@@ -19,7 +19,7 @@ class Transformer(GaussianPolicy):
     """num_layers encoder layers (hidden, heads, feed-forward widening * hidden, ReLU)."""
 
     def __init__(self, spec: TaskSpec, hidden: int = 64, num_layers: int = 2, heads: int = 2,
-                 widening: int = 4, init_std: float = INIT_STD):
+                 widening: int = 4, init_std: float = INIT_STD, mean_init: float = 1.0):
         super().__init__(spec)
         if hidden % heads:
             raise ValueError(f"heads: {heads} must divide the hidden size {hidden}")
@@ -29,7 +29,7 @@ class Transformer(GaussianPolicy):
         layer = nn.TransformerEncoderLayer(hidden, heads, widening * hidden, dropout=0.0, activation="relu",
                                            batch_first=True)
         self.encoder = nn.TransformerEncoder(layer, num_layers, enable_nested_tensor=False)
-        self.mean = nn.Linear(hidden, n_vec * dim)
+        self.mean = mean_layer(hidden, n_vec * dim, mean_init)
         self.std = ContextualStd(hidden, n_vec, dim, init_std)
 
     def mean_std(self, graph: Graph) -> tuple[Tensor, Tensor]:
