@@ -49,9 +49,12 @@
   compare:
     - {task: rigid-insertion, a: hepi + trpl, b: empn + trpl, relation: greater}
     - {task: rigid-insertion, a: hepi + trpl, b: transformer + trpl, relation: similar}
-  note: per seed HEPi 0.66, 0.14, 0.00 and EMPN 0.80, 0.00, 0.84; the Transformer never inserts in
-    960k frames (the paper trains 20M); on seed 1 neither equivariant model gets past the turn
-  short_note: the Transformer never inserts in 960k frames
+  note: 'per seed HEPi 0.66, 0.14, 0.00 and EMPN 0.80, 0.00, 0.84; on seed 1 neither equivariant
+    model gets past the turn. The Transformer never inserts in 960k frames (the paper trains 20M),
+    nor at 3x the frames (2 seeds) or the paper''s hidden 64 (3 seeds): its rotation term stays at the
+    random level and it pushes the object away; with near-zero initial mean actions
+    (`mean_init=0.01`, 3 seeds) one seed begins to turn (2% on 200 scenes), the others do not'
+  short_note: the Transformer never inserts in 960k frames, nor at 3x the frames or hidden 64
 
 - claim: on cloth-hanging "HEPi shows a significant advantage, outperforming both baselines"
   short: on cloth-hanging HEPi ahead of both baselines
