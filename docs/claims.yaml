@@ -37,8 +37,9 @@
   report: main-cpu
   compare:
     - {task: rigid-sliding, a: hepi + trpl, b: transformer + trpl, relation: similar}
-  note: at 320k frames (the paper trains 20M) the Transformer has not learned the turn; at 2M frames
-    it had not either (Learning)
+  note: 'at 320k frames (the paper trains 20M) the Transformer has not learned the turn; at 2M frames
+    it had not either (Learning), nor with near-zero initial mean actions (`mean_init=0.01`, 3 seeds:
+    0.125, 0.045, 0.035 on 200 scenes; it translates, return -3.2 to -3.8)'
   short_note: the Transformer at 320k frames (the paper's 20M)
 
 - claim: on rigid-insertion, HEPi and the Transformer "comparably"; EMPN "gets stuck in local optima"
